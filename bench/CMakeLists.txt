@@ -1,0 +1,1 @@
+# bench: see issues; targets are added as the module grows.

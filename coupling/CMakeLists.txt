@@ -1,0 +1,1 @@
+# coupling: see issues; targets are added as the module grows.

@@ -1,0 +1,1 @@
+# dem: see issues; targets are added as the module grows.

@@ -1,0 +1,1 @@
+# fem: see issues; targets are added as the module grows.

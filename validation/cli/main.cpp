@@ -1,0 +1,107 @@
+// enduring: one program, one subcommand per arrow of the data flow (docs/index.md).
+#include "validation/cli/commands.hpp"
+
+#include "common/error.hpp"
+#include "common/version.hpp"
+
+#include <exception>
+#include <iostream>
+
+namespace enduring::cli {
+
+bool wants_help(const Args& args) {
+  for (const auto& a : args)
+    if (a == "--help" || a == "-h")
+      return true;
+  return false;
+}
+
+const std::vector<Command>& commands() {
+  static const std::vector<Command> list = {
+      {"dem", "run a DEM simulation: case.prm -> run.h5",
+       "usage: enduring dem CASE.prm [--print-parameters] [-o RUN.h5]\n"
+       "Runs the discrete-element simulation of a sheared granular box described by CASE.prm\n"
+       "and writes the stress time series, contact rates and age statistics to RUN.h5.\n",
+       nullptr, "the DEM engine (dem/, issue #3)"},
+      {"spectra", "summarise the contact-age statistics of a run file",
+       "usage: enduring spectra RUN.h5 [--csv DATASET]\n"
+       "Prints tau_g and c_s with intervals, where the short-age plateau ends, and the stress\n"
+       "carried by old contacts; --csv exports one dataset.\n",
+       nullptr, "the contact-age statistics (dem/, issue #4)"},
+      {"fit", "calibrate the age-spectrum law from run files: run.h5... -> law.prm",
+       "usage: enduring fit RUN.h5 [RUN.h5 ...] -o LAW.prm\n", nullptr,
+       "the law's calibration (coupling/, issue #5)"},
+      {"point", "drive the law at a material point: law.prm + schedule -> point.h5",
+       "usage: enduring point LAW.prm SCHEDULE.prm [-o POINT.h5]\n", nullptr,
+       "the material-point driver (coupling/, issue #5)"},
+      {"couette", "run the deal.II Couette cell: cell.prm + law.prm -> couette.h5 + VTU",
+       "usage: enduring couette CELL.prm --law LAW.prm\n", nullptr,
+       "the Couette cell (fem/, issue #6)"},
+      {"validate", "run the validation suite and write build/report/",
+       "usage: enduring validate [--tier quick|paper] [--cases NAME...] [--jobs N] [--estimate]\n"
+       "Runs the validation cases in validation/cases/ and writes build/report/index.html and\n"
+       "build/report/results.json. Exits 1 when a criterion fails.\n",
+       run_validate, nullptr},
+      {"report", "regenerate the report from stored results", "usage: enduring report\n", nullptr,
+       "the report generator (validation/, issue #7)"},
+      {"bench", "run the benchmarks (DEM against LAMMPS, the law, the FEM)",
+       "usage: enduring bench [dem|law|fem]\n", nullptr, "the benchmarks (bench/, issues #3-#6)"},
+  };
+  return list;
+}
+
+void print_help(std::ostream& out) {
+  out << "enduring " << version() << " (" << git_sha() << ")\n"
+      << "Dense granular rheology: DEM with contact ages, the age-spectrum law, a deal.II "
+         "Couette cell, validation.\n\n"
+      << "usage: enduring SUBCOMMAND [ARGS]   (enduring SUBCOMMAND --help for its options)\n\n"
+      << "subcommands:\n";
+  for (const auto& c : commands())
+    out << "  " << c.name << std::string(10 - std::string(c.name).size(), ' ') << c.summary
+        << (c.run ? "" : " [not built yet]") << "\n";
+  out << "\noptions:\n  --help      this text\n  --version   version and git commit\n";
+}
+
+} // namespace enduring::cli
+
+int main(int argc, char** argv) {
+  using namespace enduring;
+  using namespace enduring::cli;
+  Args args(argv + 1, argv + argc);
+  if (args.empty() || args[0] == "--help" || args[0] == "-h" || args[0] == "help") {
+    print_help(std::cout);
+    return args.empty() ? exit_bad_input : exit_ok;
+  }
+  if (args[0] == "--version") {
+    std::cout << "enduring " << version() << " (git " << git_sha() << ")\n";
+    return exit_ok;
+  }
+  for (const auto& c : commands()) {
+    if (args[0] != c.name)
+      continue;
+    const Args rest(args.begin() + 1, args.end());
+    if (wants_help(rest)) {
+      std::cout << c.usage;
+      if (!c.run)
+        std::cout << "(not built yet: " << c.missing << ")\n";
+      return exit_ok;
+    }
+    if (!c.run) {
+      std::cerr << "enduring " << c.name << ": not built yet (" << c.missing << ")\n";
+      return exit_bad_input;
+    }
+    try {
+      return c.run(rest);
+    } catch (const InputError& e) {
+      std::cerr << "enduring " << c.name << ": error: " << e.what() << "\n";
+      return exit_bad_input;
+    } catch (const std::exception& e) {
+      std::cerr << "enduring " << c.name << ": failed: " << e.what() << "\n";
+      return exit_failure;
+    }
+  }
+  std::cerr
+      << "enduring: unknown subcommand '" << args[0]
+      << "' (one of dem, spectra, fit, point, couette, validate, report, bench; see --help)\n";
+  return exit_bad_input;
+}
