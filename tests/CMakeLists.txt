@@ -1,3 +1,14 @@
 # Unit and regression tests (GoogleTest), registered with ctest. Label `quick` marks the
 # subset that runs in under two minutes (ctest -L quick).
 add_subdirectory(common)
+add_subdirectory(dem)
+add_subdirectory(coupling)
+add_subdirectory(fem)
+
+if(ENDURING_CLANG_FORMAT)
+  add_test(NAME format COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_format.sh ${PROJECT_SOURCE_DIR}
+                               ${ENDURING_CLANG_FORMAT})
+  set_tests_properties(format PROPERTIES LABELS quick)
+else()
+  message(FATAL_ERROR "clang-format not found: apt-get install clang-format")
+endif()
