@@ -130,11 +130,6 @@ function(enduring_add_test name target)
                                           ENVIRONMENT "${ENDURING_MPI_ENV}")
 endfunction()
 
-execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE ENDURING_GIT_SHA OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT ENDURING_GIT_SHA)
-  set(ENDURING_GIT_SHA "unknown")
-endif()
 
 enable_testing()
 

@@ -1,5 +1,6 @@
 #include "common/version.hpp"
 
+#include "enduring_git_sha.hpp"
 #include "enduring_version.hpp"
 
 namespace enduring {
