@@ -20,6 +20,7 @@ struct Command {
 const std::vector<Command>& commands();
 
 int run_validate(const Args& args);
+int run_report(const Args& args);
 
 /// True if args contains --help or -h.
 bool wants_help(const Args& args);

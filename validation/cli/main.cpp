@@ -42,8 +42,11 @@ const std::vector<Command>& commands() {
        "Runs the validation cases in validation/cases/ and writes build/report/index.html and\n"
        "build/report/results.json. Exits 1 when a criterion fails.\n",
        run_validate, nullptr},
-      {"report", "regenerate the report from stored results", "usage: enduring report\n", nullptr,
-       "the report generator (validation/, issue #7)"},
+      {"report", "regenerate the report from stored results",
+       "usage: enduring report\n"
+       "Regenerates build/report/index.html from build/report/results.json and the stored case\n"
+       "outputs in build/validation/, without rerunning anything.\n",
+       run_report, nullptr},
       {"bench", "run the benchmarks (DEM against LAMMPS, the law, the FEM)",
        "usage: enduring bench [dem|law|fem]\n", nullptr, "the benchmarks (bench/, issues #3-#6)"},
   };

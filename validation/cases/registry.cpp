@@ -1,0 +1,37 @@
+// The validation suite, in order (issue #7). A case without a driver yet is listed with what
+// it needs, and `enduring validate` reports it as skipped, saying why.
+#include "validation/case.hpp"
+
+namespace enduring::validation {
+
+const std::vector<CaseSpec>& registry() {
+  static const std::vector<CaseSpec> list = {
+      {"01_binary_collision", "binary collision time and restitution, linear and Hertz",
+       "Sec. III, Eq. 8, Fig. 1 caption", 5, 5, nullptr, "the dem/ engine (issue #3)"},
+      {"02_age_spectra", "steady-shear age spectra: short-age plateau, exponential tail",
+       "Figs. 1-2, Eq. 6", 0, 0, nullptr, "dem/ age statistics (issue #4)"},
+      {"03_direction_maps", "contact direction maps of four age groups", "Figs. 3-6, Eq. 9", 0, 0,
+       nullptr, "dem/ age statistics (issue #4)"},
+      {"04_life_spans", "life-span and age distributions related by Eq. 11", "Eqs. 10-11", 0, 0,
+       nullptr, "dem/ age statistics (issue #4)"},
+      {"05_formation_breakage", "formation and breakage rates equal in steady shear", "Fig. 7", 0,
+       0, nullptr, "dem/ age statistics (issue #4)"},
+      {"06_relaxation_time", "tau_g gamma_dot = c_s across shear rates", "Eq. 23", 0, 0, nullptr,
+       "dem/ age statistics (issue #4)"},
+      {"07_shear_stop", "fast stress drop then plateau after the shear stops", "Figs. 8-9", 0, 0,
+       nullptr, "the dem/ engine and run driver (issue #3)"},
+      {"08_oscillatory_shear", "oscillatory shear: linear at T = 1e-3, loops at T = 1e-2",
+       "Figs. 10-11", 0, 0, nullptr, "the dem/ engine and run driver (issue #3)"},
+      {"09_law_vs_dem", "the calibrated law predicts the stop and the oscillation", "Eqs. 12-25", 0,
+       0, nullptr, "the coupling/ law and its calibration (issue #5)"},
+      {"10_slow_relaxation", "power-law versus logarithmic slow relaxation", "Eqs. 24-30", 0, 0,
+       nullptr, "dem/ perturbations and the law (issues #3, #5)"},
+      {"11_couette_cell", "Couette torque relaxation, loops and shear band", "Sec. IV, ref. 14", 0,
+       0, nullptr, "the fem/ Couette cell (issue #6)"},
+      {"12_lammps_crosscheck", "effective friction, coordination and breakage rate vs LAMMPS",
+       "Sec. III", 0, 0, nullptr, "the dem/ engine and run driver (issue #3)"},
+  };
+  return list;
+}
+
+} // namespace enduring::validation
