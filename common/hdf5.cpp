@@ -270,6 +270,9 @@ Handle file_access_plist() {
   Handle fapl{check_id(H5Pcreate(H5P_FILE_ACCESS), "file access plist"), H5Pclose};
   // The newest format keeps appends cheap and lets readers open the file while it grows.
   check(H5Pset_libver_bounds(fapl.id(), H5F_LIBVER_LATEST, H5F_LIBVER_LATEST), "libver");
+  // Closing the file closes every object still open in it, so that commit() really releases
+  // the file (and its lock) before the rename, whatever handles its users still hold.
+  check(H5Pset_fclose_degree(fapl.id(), H5F_CLOSE_STRONG), "fclose degree");
   return fapl;
 }
 } // namespace
