@@ -1,0 +1,88 @@
+// The contact table (STYLE.md 3: history is plain data, apart from the law that updates it).
+//
+// Layout: the Verlet pair list in CSR form (pairs i < j, partners of i sorted), one slot index
+// per pair, and the ContactState of the pairs in contact in compact per-thread pools (most
+// listed pairs are not touching, so the history costs memory only for real contacts). The
+// particles are split into contiguous ranges, one per thread; a pair belongs to the thread of
+// its first particle and its state to that thread's pool, so threads open and close contacts
+// without locks and in a fixed order.
+//
+// Pairs are keyed by particle ids, so a contact keeps its identity, birth time and spring
+// across list rebuilds and periodic / Lees–Edwards boundary crossings.
+#pragma once
+
+#include "common/tensor.hpp"
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace enduring::dem {
+
+/// History and last-evaluated forces of one contact (a pair whose spheres overlap).
+struct ContactState {
+  double birth_time = 0.0;    ///< time of the force evaluation that first saw the overlap
+  Vec3 spring = Vec3::Zero(); ///< tangential spring s (in the tangent plane)
+  double fn_spring = 0.0;     ///< normal spring force at the last evaluation (repulsion > 0)
+  double fn_dashpot = 0.0;    ///< normal dashpot force at the last evaluation
+  double fn_total = 0.0;      ///< normal force used (differs if tension is forbidden)
+  Vec3 ft = Vec3::Zero();     ///< tangential force on i from j at the last evaluation
+};
+
+class ContactTable {
+public:
+  using Index = std::uint32_t;
+
+  std::size_t particles() const { return offsets_.empty() ? 0 : offsets_.size() - 1; }
+  std::size_t pairs() const { return partners_.size(); }
+  Index begin(std::size_t i) const { return offsets_[i]; }
+  Index end(std::size_t i) const { return offsets_[i + 1]; }
+  Index partner(std::size_t k) const { return partners_[k]; }
+
+  /// Thread t owns particles [first(t), first(t + 1)).
+  unsigned threads() const { return unsigned(pools_.size()); }
+  std::size_t first(unsigned t) const { return ranges_[t]; }
+
+  /// The contact of pair k (owned by thread t), or nullptr if the pair is not in contact.
+  ContactState* contact(unsigned t, std::size_t k) {
+    return slots_[k] < 0 ? nullptr : &pools_[t][std::size_t(slots_[k])];
+  }
+  /// Opens a contact for pair k (not in contact) in thread t's pool.
+  ContactState& open(unsigned t, std::size_t k);
+  /// Closes the contact of pair k.
+  void close(unsigned t, std::size_t k);
+
+  /// Installs a new pair list (CSR, partners of each i sorted, all > i), splits the particles
+  /// into `threads` ranges of about equal pair counts and carries every contact to the new
+  /// list. Throws std::logic_error if a contact is missing from the new list.
+  void replace(std::vector<Index> offsets, std::vector<Index> partners, unsigned threads);
+
+  /// The pair list (checkpoints).
+  const std::vector<Index>& offsets() const { return offsets_; }
+  const std::vector<Index>& partners() const { return partners_; }
+
+  /// Number of contacts.
+  std::size_t active() const;
+  /// The contact (i, j) in either order, or nullptr if those particles are not in contact.
+  const ContactState* find(std::size_t i, std::size_t j) const;
+
+  /// Calls f(i, j, state) for every contact, in order of (i, j).
+  template <class F> void for_each_active(F&& f) const {
+    for (unsigned t = 0; t < threads(); ++t)
+      for (std::size_t i = ranges_[t]; i < ranges_[t + 1]; ++i)
+        for (Index k = offsets_[i]; k < offsets_[i + 1]; ++k)
+          if (slots_[k] >= 0)
+            f(i, std::size_t(partners_[k]), pools_[t][std::size_t(slots_[k])]);
+  }
+
+private:
+  unsigned owner(std::size_t i) const;
+
+  std::vector<Index> offsets_, partners_;
+  std::vector<std::int32_t> slots_; ///< per pair: index into its thread's pool, or -1
+  std::vector<std::size_t> ranges_;
+  std::vector<std::vector<ContactState>> pools_;
+  std::vector<std::vector<std::int32_t>> free_; ///< per thread: free pool slots (LIFO)
+};
+
+} // namespace enduring::dem

@@ -1,0 +1,168 @@
+// The DEM engine: spheres with the paper's contact model (Eq. 8 normal force, tangential spring
+// with Coulomb slip) under homogeneous simple shear, mean velocity gamma_dot(t) z e_x.
+//
+// Design note
+// -----------
+// Equations of motion (SLLOD, peculiar velocities u, lab spins omega):
+//   dx/dt = u + gamma_dot z e_x,   m du/dt = F - m gamma_dot u_z e_x,   I domega/dt = T,
+// in a periodic cube centred on the origin with Lees–Edwards images across z (offset L_z times
+// the accumulated strain, from the schedule's exact integral). Every pair uses the lab-frame
+// relative velocity u_b - u_a + gamma_dot dz e_x (dz from the Lees–Edwards minimum image).
+//
+// One step (Simulation::step) is the sequence
+//   half_kick      u += dt/2 (F/m - gamma_dot u_z e_x),  omega += dt/2 T/I
+//   drift          x += u dt + z_mid (strain(t+dt) - strain(t)) e_x, offset, wrap
+//   update_neighbours  rebuild the Verlet list if a pair may have come into contact
+//   compute_forces the pair loop: contact laws, contact table, tallies, events. Springs grow
+//                  with the half-step velocities (as the positions do); dashpots use
+//                  velocities predicted for the evaluation time, u + dt/2 F_old/m, so that
+//                  damping and its dissipation are second order in dt
+//   half_kick
+//   perturb        random kicks, during perturb segments of the schedule only
+//   notify_observers   formation/breakage events to the ContactObservers
+//
+// Data layout: System holds structure-of-arrays particle data indexed by particle id (never
+// reordered). ContactTable is the Verlet list in CSR form (pairs i < j) with a slot per pair
+// pointing to the contact history (birth time, tangential spring, last forces) in compact
+// per-thread pools. With n threads the pair loop is split into n contiguous ranges of i of
+// about equal pair counts (the table's ranges); each thread writes forces and torques into its
+// own buffer, and the buffers are summed in thread order, so a run is bitwise reproducible for
+// a given thread count (and continues bit-identically from a Checkpoint). Events are collected
+// per thread and delivered in order of (i, j), which does not depend on the thread count.
+//
+// Torques use the contact point at the middle of the overlap, arm R_a - Delta/2 from a and
+// R_b - Delta/2 from b: both particles see the force at the same point, so the total (orbital
+// plus spin) angular momentum is conserved exactly by the pair forces and, because velocity
+// Verlet's kicks and drifts each conserve it, to round-off by the integrator (without shear;
+// the SLLOD term and the box break it). Torque arms R_a, R_b would instead change L at a rate
+// (Delta/2) n x f_t per contact.
+#pragma once
+
+#include "dem/config.hpp"
+#include "dem/contact_law.hpp"
+#include "dem/contact_table.hpp"
+#include "dem/neighbour.hpp"
+#include "dem/observers.hpp"
+#include "dem/system.hpp"
+#include "dem/thread_pool.hpp"
+
+#include <cstdint>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace enduring::dem {
+
+class Simulation {
+public:
+  /// Sums over the contacts of one force evaluation.
+  struct Tally {
+    Mat3 moment = Mat3::Zero(); ///< sum f_{a<-b} (x) (x_b - x_a)
+    std::size_t contacts = 0;
+    double elastic_normal = 0.0, elastic_tangential = 0.0;
+    double dissipated_normal = 0.0, dissipated_tangential = 0.0, dissipated_sliding = 0.0,
+           dissipated_breakage = 0.0;
+    std::uint64_t formed = 0, broken = 0;
+    void add(const Tally& o);
+  };
+
+  /// Everything a run needs to continue bit-identically (same configuration and thread
+  /// count), taken between steps. The run module writes it to HDF5.
+  struct Checkpoint {
+    std::uint64_t steps = 0;
+    System system;
+    std::vector<ContactTable::Index> offsets, partners; ///< the Verlet list
+    std::vector<ContactTable::Index> contact_i, contact_j;
+    std::vector<ContactState> contacts; ///< contact (contact_i[k], contact_j[k])
+    std::vector<Vec3> force, torque, peculiar_displacement;
+    NeighbourSearch::State neighbours;
+    Tally last;
+    EnergyLedger ledger;
+    std::uint64_t formed = 0, broken = 0;
+    std::string rng_state; ///< the kicks' generator (std::mt19937_64 text form)
+  };
+
+  /// Validates the configuration, wraps the particles into the box, builds the neighbour list
+  /// and evaluates the forces at t = 0 (contacts overlapping at t = 0 are born at t = 0).
+  Simulation(Config config, System system);
+
+  /// Continues a run from a checkpoint; `config` must be the configuration it ran with.
+  Simulation(Config config, const Checkpoint& checkpoint);
+  Checkpoint checkpoint() const;
+
+  /// One velocity-Verlet step of length dt.
+  void step();
+  /// Steps until time() reaches t (within a millionth of a step).
+  void advance_to(double t);
+
+  double time() const { return double(steps_) * config_.dt; }
+  std::uint64_t steps() const { return steps_; }
+  double shear_rate() const { return shear_rate_at(time()); }
+  double strain() const { return strain_at(time()); }
+
+  const Config& config() const { return config_; }
+  const System& system() const { return system_; }
+  const ContactTable& contacts() const { return table_; }
+  const NeighbourSearch& neighbours() const { return search_; }
+  /// Force and torque on particle i at the last evaluation.
+  const Vec3& force(std::size_t i) const { return forces_[0][i]; }
+  const Vec3& torque(std::size_t i) const { return torques_[0][i]; }
+
+  /// Perturbations between steps (random kicks, prescribed motions in tests): set the
+  /// peculiar velocity or the spin of particle i (not booked in the energy ledger). Positions
+  /// change only through step().
+  void set_velocity(std::size_t i, const Vec3& u) { system_.velocity.at(i) = u; }
+  void set_spin(std::size_t i, const Vec3& omega) { system_.spin.at(i) = omega; }
+
+  Observables observables() const;
+  /// Calls observer.sample for every current contact, in order of (i, j).
+  void sample_contacts(ContactObserver& observer) const;
+  /// Registers an observer for formation/breakage events (not owned; must outlive the run).
+  void add_observer(ContactObserver& observer) { observers_.push_back(&observer); }
+
+private:
+  struct Event {
+    bool formed;
+    ContactTable::Index i, j;
+    double birth_time, time;
+  };
+
+  void half_kick();
+  void drift();
+  void update_neighbours();
+  void compute_forces(bool accumulate);
+  void perturb();
+  void notify_observers();
+
+  void rebuild_list();
+  void allocate_buffers();
+  void pair_loop(unsigned thread, double rate);
+  double shear_rate_at(double t) const;
+  double strain_at(double t) const;
+
+  Config config_;
+  System system_;
+  NormalLaw normal_;
+  TangentialLaw tangential_;
+  NeighbourSearch search_;
+  ContactTable table_;
+  std::unique_ptr<ThreadPool> pool_;
+
+  std::uint64_t steps_ = 0;
+  std::vector<std::vector<Vec3>> forces_, torques_; ///< per thread; [0] holds the sum
+  std::vector<Tally> tallies_;
+  std::vector<std::vector<Event>> events_;
+  std::vector<Vec3> predicted_velocity_, predicted_spin_; ///< at the force evaluation time
+  std::vector<Vec3> peculiar_displacement_;               ///< since the last list build
+  double max_peculiar_ = 0.0;                             ///< largest |peculiar_displacement_|
+  std::vector<double> partial_; ///< per-thread partial sums, added in order
+  Tally last_;                  ///< the last evaluation, summed over threads
+  EnergyLedger ledger_;
+  std::uint64_t formed_ = 0, broken_ = 0;
+  std::vector<Event> pending_;
+  std::vector<ContactObserver*> observers_;
+  std::mt19937_64 rng_; ///< random kicks
+};
+
+} // namespace enduring::dem
