@@ -1,1 +1,6 @@
-# coupling: see issues; targets are added as the module grows.
+# enduring::coupling: the age-spectrum law (law.hpp/.cpp: plain C++17 + Eigen, no deal.II),
+# its law.prm reader (law_prm.cpp, the only file that sees deal.II through common/params.hpp)
+# and the material-point driver (point.cpp, point_main.cpp).
+add_library(enduring_coupling law.cpp law_prm.cpp point.cpp point_main.cpp)
+add_library(enduring::coupling ALIAS enduring_coupling)
+target_link_libraries(enduring_coupling PUBLIC enduring::common PRIVATE enduring_warnings)

@@ -1,0 +1,641 @@
+#include "coupling/law.hpp"
+
+#include "common/error.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+namespace enduring::law {
+
+namespace {
+
+/// w_I w_J: the Mandel weights of a pair of components (exact 2 for two shear components).
+double weights(int I, int J) {
+  const int shear = (I >= 3) + (J >= 3);
+  return shear == 0 ? 1.0 : (shear == 1 ? mandel::sqrt2 : 2.0);
+}
+
+std::string join(const std::vector<double>& v) {
+  std::ostringstream o;
+  o.precision(17);
+  for (std::size_t i = 0; i < v.size(); ++i)
+    o << (i ? ", " : "") << v[i];
+  return o.str();
+}
+
+std::string show(double v) {
+  std::ostringstream o;
+  o.precision(17);
+  o << v;
+  return o.str();
+}
+
+void require(bool ok, const std::string& key, const std::string& value,
+             const std::string& allowed) {
+  if (!ok)
+    throw InputError(key, value, allowed);
+}
+
+bool finite_nonnegative(const std::vector<double>& v) {
+  return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x) && x >= 0.0; });
+}
+
+double max_eigenvalue(const Mat3& s) {
+  return Eigen::SelfAdjointEigenSolver<Mat3>(s, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff();
+}
+
+/// phi(x) = (1 - e^{-x})/x, accurate near x = 0.
+double phi(double x) {
+  return std::abs(x) < 1e-4 ? 1.0 - x / 2.0 + x * x / 6.0 - x * x * x / 24.0 : -std::expm1(-x) / x;
+}
+
+/// phi'(x) = (e^{-x}(1 + x) - 1)/x^2.
+double dphi(double x) {
+  return std::abs(x) < 1e-4 ? -0.5 + x / 3.0 - x * x / 8.0
+                            : (std::exp(-x) * (1.0 + x) - 1.0) / (x * x);
+}
+
+/// Mandel vector of R^T D R for a symmetric D (the six independent entries only).
+Vec6 local_stretching(const Mat3& R, const Mat3& D) {
+  const Mat3 DR = D * R;
+  auto entry = [&](int i, int j) { return R.col(i).dot(DR.col(j)); };
+  Vec6 v;
+  v << entry(0, 0), entry(1, 1), entry(2, 2), mandel::sqrt2 * entry(1, 2),
+      mandel::sqrt2 * entry(0, 2), mandel::sqrt2 * entry(0, 1);
+  return v;
+}
+
+} // namespace
+
+std::string to_string(ObjectiveRate r) {
+  return r == ObjectiveRate::jaumann ? "jaumann" : "green-naghdi";
+}
+std::string to_string(StiffnessModel m) {
+  return m == StiffnessModel::isotropic ? "isotropic" : "fabric";
+}
+ObjectiveRate objective_rate_from_string(const std::string& s) {
+  if (s == "jaumann")
+    return ObjectiveRate::jaumann;
+  if (s == "green-naghdi")
+    return ObjectiveRate::green_naghdi;
+  throw InputError("Integration/Objective rate", s, "jaumann or green-naghdi");
+}
+StiffnessModel stiffness_model_from_string(const std::string& s) {
+  if (s == "isotropic")
+    return StiffnessModel::isotropic;
+  if (s == "fabric")
+    return StiffnessModel::fabric;
+  throw InputError("Loading/Stiffness model", s, "isotropic or fabric");
+}
+
+// ------------------------------------------------------------------------------------ Fabric
+
+Mat6 Fabric::nnnn_mandel() const {
+  auto value = [&](int i, int j, int k, int l) {
+    int count[3] = {0, 0, 0};
+    ++count[i], ++count[j], ++count[k], ++count[l];
+    for (int m = 0; m < 15; ++m) {
+      int want[3] = {0, 0, 0};
+      for (int q = 0; q < 4; ++q)
+        ++want[nnnn_order[m][q] - 'x'];
+      if (want[0] == count[0] && want[1] == count[1] && want[2] == count[2])
+        return nnnn[m];
+    }
+    return 0.0; // not reached: the 15 multisets cover every index tuple
+  };
+  Mat6 n;
+  for (int I = 0; I < 6; ++I)
+    for (int J = 0; J < 6; ++J)
+      n(I, J) =
+          weights(I, J) * value(mandel::row[I], mandel::col[I], mandel::row[J], mandel::col[J]);
+  return n;
+}
+
+// -------------------------------------------------------------------------------- Parameters
+
+double Parameters::formation_rate(double gd) const {
+  return formation_rest + formation_coefficient * std::pow(gd, formation_exponent);
+}
+
+void Parameters::validate() const {
+  const std::size_t K = bins();
+  require(K <= max_bins, "Age partition/Edges", std::to_string(K) + " bins",
+          "at most " + std::to_string(max_bins) + " bins");
+  require(long_bins < K, "Age partition/Long age bins", std::to_string(long_bins),
+          "at most " + std::to_string(K - 1) + " (the first bin, from age 0, is short)");
+  const std::size_t ns = short_bins();
+  const std::string nshort = std::to_string(ns) + " short bins";
+  require(population_rate.size() == ns && finite_nonnegative(population_rate),
+          "Breakage/Population rates", join(population_rate),
+          "one finite rate >= 0 per short bin (" + nshort + ")");
+  require(stress_rate.size() == ns && finite_nonnegative(stress_rate), "Breakage/Stress rates",
+          join(stress_rate), "one finite rate >= 0 per short bin (" + nshort + ")");
+  require(std::isfinite(c_s) && c_s > 0.0, "Breakage/Long-age Weissenberg number", show(c_s),
+          "a finite number > 0 (Eq. 23)");
+  require(std::isfinite(shear_rate_min) && shear_rate_min >= 0.0, "Breakage/Minimum shear rate",
+          show(shear_rate_min), "a finite number >= 0");
+  require(std::isfinite(c_p) && c_p >= 0.0, "Breakage/Perturbation population coefficient",
+          show(c_p), "a finite number >= 0 (Eq. 24)");
+  require(std::isfinite(c_f) && c_l() >= 0.0, "Breakage/Perturbation force coefficient", show(c_f),
+          "finite, at most the population coefficient c_p (c_l = c_p - c_f >= 0)");
+  require(stiffness_scale.size() == K && finite_nonnegative(stiffness_scale),
+          "Loading/Stiffness scales", join(stiffness_scale),
+          "one finite scale >= 0 per bin (" + std::to_string(K) + " bins)");
+  require(std::isfinite(tangential_ratio) && tangential_ratio >= 0.0,
+          "Loading/Tangential stiffness ratio", show(tangential_ratio), "a finite number >= 0");
+  if (stiffness == StiffnessModel::fabric) {
+    require(fabric.size() == K, "Loading/Fabric nn", std::to_string(fabric.size()) + " bins",
+            "one fabric per bin (" + std::to_string(K) + " bins)");
+    for (std::size_t k = 0; k < K; ++k) {
+      const Mat3& a = fabric[k].nn;
+      const bool ok = a.allFinite() && (a - a.transpose()).norm() < 1e-12 &&
+                      std::abs(a.trace() - 1.0) < 1e-6 && -max_eigenvalue(-a) > -1e-9;
+      require(ok, "Loading/Fabric nn", "bin " + std::to_string(k),
+              "symmetric, positive semidefinite, trace 1");
+      const Mat6 N4 = fabric[k].nnnn_mandel();
+      const Mat3 contracted = mandel::mat(N4 * mandel::vec(Mat3::Identity()));
+      require(N4.allFinite() && (contracted - a).norm() < 1e-6, "Loading/Fabric nnnn",
+              "bin " + std::to_string(k), "its contraction <n n n n>:I must equal <n n>");
+    }
+  }
+  require(std::isfinite(formation_rest) && formation_rest >= 0.0, "Formation/Rate at rest",
+          show(formation_rest), "a finite number >= 0");
+  require(std::isfinite(formation_coefficient) && formation_coefficient >= 0.0,
+          "Formation/Rate coefficient", show(formation_coefficient), "a finite number >= 0");
+  require(std::isfinite(formation_exponent) && formation_exponent > 0.0, "Formation/Rate exponent",
+          show(formation_exponent), "a finite number > 0");
+  const Mat3& s = onset_stress;
+  require(s.allFinite() && (s - s.transpose()).norm() <= 1e-14 * (1.0 + s.norm()) &&
+              max_eigenvalue(s) <= 1e-12 * s.norm(),
+          "Formation/Onset stress", "tensor", "symmetric and compressive (no positive eigenvalue)");
+  require(max_cohorts >= 2, "Integration/Maximum cohorts", std::to_string(max_cohorts),
+          "an integer >= 2");
+}
+
+Parameters Parameters::example() {
+  Parameters p;
+  p.partition = AgePartition::standard();
+  p.long_bins = 9;
+  // Binary collisions (Fig. 1): contacts younger than ~1e-3 rarely break, most break near the
+  // collision time 5e-3, the survivors more and more slowly. Illustrative values.
+  p.population_rate = {0.0, 80.0, 150.0, 40.0, 8.0, 2.0, 0.5};
+  p.stress_rate = {0.0, 80.0, 150.0, 40.0, 8.0, 2.0, 0.5};
+  p.c_s = 2.0;
+  p.shear_rate_min = 1e-6;
+  p.c_p = 0.02;
+  p.c_f = 0.01;
+  p.stiffness = StiffnessModel::isotropic;
+  p.stiffness_scale.assign(p.bins(), 1.0);
+  p.tangential_ratio = 0.5;
+  p.fabric.assign(p.bins(), Fabric{});
+  p.formation_rest = 0.0;
+  p.formation_coefficient = 10.0;
+  p.formation_exponent = 1.0;
+  p.onset_stress = -0.01 * Mat3::Identity();
+  return p;
+}
+
+bool Parameters::operator==(const Parameters& o) const {
+  return partition == o.partition && long_bins == o.long_bins &&
+         population_rate == o.population_rate && stress_rate == o.stress_rate && c_s == o.c_s &&
+         shear_rate_min == o.shear_rate_min && c_p == o.c_p && c_f == o.c_f &&
+         stiffness == o.stiffness && stiffness_scale == o.stiffness_scale &&
+         tangential_ratio == o.tangential_ratio && fabric == o.fabric &&
+         formation_rest == o.formation_rest && formation_coefficient == o.formation_coefficient &&
+         formation_exponent == o.formation_exponent && onset_stress == o.onset_stress &&
+         objective_rate == o.objective_rate && tension_clamp == o.tension_clamp &&
+         max_cohorts == o.max_cohorts;
+}
+
+// ------------------------------------------------------------------------------ kinematics
+
+double equivalent_shear_rate(const Mat3& D, double shear_rate_min) {
+  return std::sqrt(2.0 * D.squaredNorm() + shear_rate_min * shear_rate_min);
+}
+
+Mat3 expm(const Mat3& A) {
+  const double norm = A.lpNorm<Eigen::Infinity>();
+  int squarings = 0;
+  if (norm > 0.5)
+    squarings = static_cast<int>(std::ceil(std::log2(norm / 0.5)));
+  const Mat3 B = A / std::ldexp(1.0, squarings);
+  Mat3 term = Mat3::Identity(), sum = Mat3::Identity();
+  for (int k = 1; k <= 14; ++k) { // ||B|| <= 0.5: the remainder is below 0.5^15/15! ~ 2e-17
+    term = term * B / k;
+    sum += term;
+  }
+  for (int s = 0; s < squarings; ++s)
+    sum = sum * sum;
+  return sum;
+}
+
+Mat3 spin_rotation(const Mat3& W, double h) {
+  const Vec3 w(W(2, 1), W(0, 2), W(1, 0)); // W x = w x x
+  const double rate = w.norm();
+  if (rate == 0.0 || h == 0.0)
+    return Mat3::Identity();
+  return rotation(w / rate, rate * h);
+}
+
+Mat3 polar_rotation(const Mat3& F) {
+  Eigen::JacobiSVD<Mat3> svd(F, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  return svd.matrixU() * svd.matrixV().transpose();
+}
+
+namespace {
+
+bool negative_semidefinite(const Mat3& S) {
+  // -S positive semidefinite <=> all principal minors of -S are >= 0.
+  const Mat3 m = -S;
+  return m(0, 0) >= 0.0 && m(1, 1) >= 0.0 && m(2, 2) >= 0.0 &&
+         m(0, 0) * m(1, 1) >= m(0, 1) * m(0, 1) && m(0, 0) * m(2, 2) >= m(0, 2) * m(0, 2) &&
+         m(1, 1) * m(2, 2) >= m(1, 2) * m(1, 2) && m.determinant() >= 0.0;
+}
+
+/// Eigenvalues l0 <= l1 <= l2 of a symmetric S in closed form (Smith 1961).
+Vec3 eigenvalues(const Mat3& S) {
+  const double q = S.trace() / 3.0;
+  const double off = S(0, 1) * S(0, 1) + S(0, 2) * S(0, 2) + S(1, 2) * S(1, 2);
+  const double p2 = (S(0, 0) - q) * (S(0, 0) - q) + (S(1, 1) - q) * (S(1, 1) - q) +
+                    (S(2, 2) - q) * (S(2, 2) - q) + 2.0 * off;
+  if (p2 == 0.0)
+    return Vec3::Constant(q);
+  const double p = std::sqrt(p2 / 6.0);
+  const double r = std::clamp(((S - q * Mat3::Identity()) / p).determinant() / 2.0, -1.0, 1.0);
+  const double phi = std::acos(r) / 3.0;
+  const double hi = q + 2.0 * p * std::cos(phi);
+  const double lo = q + 2.0 * p * std::cos(phi + 2.0943951023931954923);
+  return Vec3(lo, 3.0 * q - lo - hi, hi);
+}
+
+/// Unit eigenvector of S for the simple eigenvalue l: the largest cross product of two rows of
+/// S - l I. False when it is ill-conditioned (l nearly double).
+bool eigenvector(const Mat3& S, double l, Vec3& u) {
+  const Mat3 M = S - l * Mat3::Identity();
+  const Vec3 c0 = M.row(0).cross(M.row(1)), c1 = M.row(0).cross(M.row(2)),
+             c2 = M.row(1).cross(M.row(2));
+  const double n0 = c0.squaredNorm(), n1 = c1.squaredNorm(), n2 = c2.squaredNorm();
+  const Vec3 v = n0 >= n1 && n0 >= n2 ? c0 : (n1 >= n2 ? c1 : c2);
+  const double scale = M.squaredNorm();
+  if (!(v.squaredNorm() > 1e-12 * scale * scale))
+    return false;
+  u = v.normalized();
+  return true;
+}
+
+/// The projection without a full eigensolver: with one positive eigenvalue remove its part,
+/// with two keep only the negative one's part (both use the well-separated eigenvalue).
+bool project_closed_form(Mat3& S) {
+  const Vec3 l = eigenvalues(S);
+  Vec3 u;
+  if (l(2) <= 0.0)
+    return true;
+  if (l(0) > 0.0) {
+    S.setZero();
+    return true;
+  }
+  if (l(1) <= 0.0) {
+    if (!eigenvector(S, l(2), u))
+      return false;
+    S -= l(2) * u * u.transpose();
+    return true;
+  }
+  if (!eigenvector(S, l(0), u))
+    return false;
+  S = l(0) * u * u.transpose();
+  return true;
+}
+
+} // namespace
+
+bool project_compressive(Mat3& S, Mat6* dP) {
+  if (negative_semidefinite(S)) {
+    if (dP)
+      dP->setIdentity();
+    return false;
+  }
+  if (!dP && project_closed_form(S))
+    return true;
+  Eigen::SelfAdjointEigenSolver<Mat3> eig;
+  eig.computeDirect(S);
+  const Vec3 lambda = eig.eigenvalues();
+  const Mat3 V = eig.eigenvectors();
+  const Vec3 clamped = lambda.cwiseMin(0.0);
+  S = V * clamped.asDiagonal() * V.transpose();
+  if (dP) {
+    // Derivative of the matrix function f(l) = min(l, 0): V (Theta o (V^T dS V)) V^T.
+    Mat3 theta;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) {
+        const double gap = lambda(i) - lambda(j);
+        theta(i, j) = std::abs(gap) > 1e-14 * (1.0 + std::abs(lambda(i)))
+                          ? (clamped(i) - clamped(j)) / gap
+                          : (lambda(i) < 0.0 ? 1.0 : 0.0);
+      }
+    *dP = mandel::matrix_of([&](const Mat3& x) {
+      const Mat3 local = V.transpose() * x * V;
+      return Mat3(V * theta.cwiseProduct(local) * V.transpose());
+    });
+  }
+  return true;
+}
+
+// ------------------------------------------------------------------------------------- Law
+
+Law::Law(Parameters p) : p_(std::move(p)) {
+  p_.validate();
+  stiffness_.resize(p_.bins());
+  for (std::size_t k = 0; k < p_.bins(); ++k)
+    upper_.push_back(p_.partition.upper(k));
+  for (std::size_t k = 0; k < p_.bins(); ++k) {
+    const double g = p_.stiffness_scale[k];
+    if (p_.stiffness == StiffnessModel::isotropic) {
+      stiffness_[k] = 2.0 * g * Mat6::Identity();
+    } else {
+      // Affine estimate for normal (k_n) and tangential (k_t = alpha k_n) springs:
+      // d<f r>/dt = g [ N4:D + alpha ( sym(D A) - N4:D ) ] (docs/theory.md, "Loading").
+      const Mat3 A = p_.fabric[k].nn;
+      const Mat6 sym_DA =
+          mandel::matrix_of([&](const Mat3& x) { return Mat3(0.5 * (x * A + A * x)); });
+      const Mat6 N4 = p_.fabric[k].nnnn_mandel();
+      stiffness_[k] = g * (N4 + p_.tangential_ratio * (sym_DA - N4));
+    }
+  }
+}
+
+State Law::initial_state() const {
+  State s;
+  s.cohorts.reserve(p_.max_cohorts + 1);
+  return s;
+}
+
+void Law::add_cohort(State& s, double n, double age, const Mat3& spatial_stress) const {
+  Cohort c;
+  c.n = n;
+  c.age = c.age_lo = c.age_hi = age;
+  c.R = s.flow_frame;
+  c.S = c.R.transpose() * sym(spatial_stress) * c.R;
+  auto at = std::find_if(s.cohorts.begin(), s.cohorts.end(),
+                         [&](const Cohort& o) { return o.age < age; });
+  s.cohorts.insert(at, c);
+}
+
+Law::RateIntegrals Law::integrate_rates(double a0, double a1, double gd, bool perturbed) const {
+  return integrate_rates(a0, a1, gd, perturbed, bin_of(a0));
+}
+
+Law::RateIntegrals Law::integrate_rates(double a0, double a1, double gd, bool perturbed,
+                                        std::size_t first) const {
+  // Short bins: piecewise constant in age (the measured table). Long ages: gd/c_s (Eq. 23)
+  // plus, when perturbed, c_p/a for the population (Eq. 24) and c_l/a = (c_p - c_f)/a for the
+  // stress (Eqs. 24-25), integrated exactly: int c/a da = c ln(a1/a0).
+  RateIntegrals r;
+  const std::size_t ns = p_.short_bins();
+  double a = a0;
+  for (std::size_t k = first; a < a1 && k < ns; ++k) {
+    const double hi = std::min(a1, upper_[k]);
+    r.population += p_.population_rate[k] * (hi - a);
+    r.stress += p_.stress_rate[k] * (hi - a);
+    a = hi;
+  }
+  if (a < a1) {
+    const double length = a1 - a;
+    r.population += gd / p_.c_s * length;
+    r.stress += gd / p_.c_s * length;
+    r.d_population = r.d_stress = length / p_.c_s;
+    if (perturbed) {
+      const double log_ratio = std::log1p(length / a);
+      r.population += p_.c_p * log_ratio;
+      r.stress += p_.c_l() * log_ratio;
+    }
+  }
+  return r;
+}
+
+const Mat6& Law::mean_stiffness(double a0, double a1, std::size_t first, Mat6& scratch) const {
+  scratch.setZero();
+  for (std::size_t k = first; k < p_.bins() && p_.partition.lower(k) < a1; ++k) {
+    const double lo = std::max(a0, p_.partition.lower(k)), hi = std::min(a1, p_.partition.upper(k));
+    scratch += (hi - lo) / (a1 - a0) * stiffness_[k];
+  }
+  return scratch;
+}
+
+const Mat6& Law::newborn_stiffness(double dt, Mat6& scratch) const {
+  // Contacts born uniformly in the step reach ages u in [0, dt]; their loading is
+  // int_0^u G(a) da D, on average (1/dt) int_0^dt G(a) (dt - a) da D = (dt/2) G_new : D.
+  if (dt <= p_.partition.upper(0))
+    return stiffness_[0];
+  scratch.setZero();
+  for (std::size_t k = 0; k < p_.bins() && p_.partition.lower(k) < dt; ++k) {
+    const double lo = p_.partition.lower(k), hi = std::min(dt, p_.partition.upper(k));
+    scratch += ((dt - lo) * (dt - lo) - (dt - hi) * (dt - hi)) / (dt * dt) * stiffness_[k];
+  }
+  return scratch;
+}
+
+bool Law::rates_age_independent(std::size_t bin, bool perturbed) const {
+  return bin < p_.short_bins() || !perturbed || (p_.c_p == 0.0 && p_.c_f == 0.0);
+}
+
+void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent) const {
+  const Mat3 D = sym(L);
+  const double gd = equivalent_shear_rate(D, p_.shear_rate_min);
+  const Vec6 dgd_dD = gd > 0.0 ? Vec6(2.0 * mandel::vec(D) / gd) : Vec6::Zero();
+  if (tangent)
+    tangent->setZero();
+
+  // Incremental rotations of the two half steps (Strang splitting: turn, load and relax, turn).
+  Mat3 Q1, Q2;
+  if (p_.objective_rate == ObjectiveRate::jaumann) {
+    Q1 = Q2 = spin_rotation(skew(L), 0.5 * dt); // Eqs. 19-22: Q = exp(W dt/2)
+  } else {
+    const Mat3 half = expm(0.5 * dt * L);
+    const Mat3 F_mid = half * s.F, F_end = half * F_mid;
+    const Mat3 R0 = polar_rotation(s.F), R_mid = polar_rotation(F_mid);
+    const Mat3 R_end = polar_rotation(F_end);
+    Q1 = R_mid * R0.transpose();
+    Q2 = R_end * R_mid.transpose();
+    s.F = F_end;
+  }
+
+  // Relaxation factors of one step at integrated rates (l_g, l_S). Exact for constant rates:
+  // S' = -r_S S + n0 e^{-r_g t} Pi gives S1 = e^{-l_S} S0 + n0 dt psi Pi, psi = e^{-l_S}
+  // phi(l_g - l_S). Cohorts that stay inside a bin with age-independent rates share them.
+  struct Factors {
+    double decay = 0.0, survive = 0.0, psi = 0.0, phi = 0.0, x = 0.0;
+    RateIntegrals rate;
+    bool ready = false;
+  };
+  auto factors_of = [&](const RateIntegrals& r) {
+    Factors f;
+    f.rate = r;
+    f.decay = std::exp(-r.stress);
+    f.survive = std::exp(-r.population);
+    f.x = r.population - r.stress;
+    f.phi = phi(f.x);
+    f.psi = f.decay * f.phi;
+    f.ready = true;
+    return f;
+  };
+  std::array<Factors, max_bins> shared;
+
+  Mat6 dP, scratch;
+  for (Cohort& c : s.cohorts) {
+    const std::size_t k = bin_of(c.age);
+    const bool inside = c.age + dt <= upper_[k];
+    Factors local;
+    const Factors* f = &local;
+    if (inside && rates_age_independent(k, perturbed)) {
+      if (!shared[k].ready)
+        shared[k] = factors_of(integrate_rates(c.age, c.age + dt, gd, perturbed, k));
+      f = &shared[k];
+    } else {
+      local = factors_of(integrate_rates(c.age, c.age + dt, gd, perturbed, k));
+    }
+    const Mat6& G = inside ? stiffness_[k] : mean_stiffness(c.age, c.age + dt, k, scratch);
+    const Mat3 R_mid = Q1 * c.R;
+    const Vec6 load = G * local_stretching(R_mid, D); // Pi / n = G : D in the cohort frame
+    const Mat3 S0 = c.S;
+    const double n0 = c.n;
+    c.S = f->decay * S0 + (n0 * dt * f->psi) * mandel::mat(load);
+    c.n *= f->survive;
+    c.R = Q2 * R_mid;
+    c.age += dt;
+    c.age_lo += dt;
+    c.age_hi += dt;
+    const bool clamp = p_.tension_clamp;
+    if (clamp)
+      project_compressive(c.S, tangent ? &dP : nullptr);
+    if (tangent) {
+      const double d = dphi(f->x);
+      const double dpsi_dS = -f->decay * (f->phi + d), dpsi_dg = f->decay * d;
+      const Vec6 per_gd =
+          -f->decay * f->rate.d_stress * mandel::vec(S0) +
+          n0 * dt * (dpsi_dS * f->rate.d_stress + dpsi_dg * f->rate.d_population) * load;
+      Mat6 dS = per_gd * dgd_dD.transpose() +
+                (n0 * dt * f->psi) * G * mandel::rotation(R_mid.transpose());
+      if (clamp)
+        dS = dP * dS;
+      *tangent += mandel::rotation(c.R) * dS;
+    }
+  }
+
+  // The newborn cohort: contacts formed during the step (rate nu(gd)), represented at age
+  // dt/2 with their onset (dashpot) stress and half a step of loading (Eq. 15's boundary term).
+  const double nu = p_.formation_rate(gd);
+  if (nu > 0.0) {
+    const RateIntegrals half = integrate_rates(0.0, 0.5 * dt, gd, perturbed);
+    const double survive = std::exp(-half.population);
+    const double force_decay = std::exp(half.population - half.stress);
+    Cohort c;
+    c.n = nu * dt * survive;
+    c.age = 0.5 * dt;
+    c.age_lo = 0.0;
+    c.age_hi = dt;
+    const Mat3& frame = s.flow_frame; // at mid-step, like L
+    const Mat6& G = newborn_stiffness(dt, scratch);
+    const Vec6 load = G * local_stretching(frame, D);
+    const Mat3 per_contact = force_decay * gd * p_.onset_stress + 0.5 * dt * mandel::mat(load);
+    c.S = c.n * per_contact;
+    c.R = Q2 * frame;
+    if (p_.tension_clamp)
+      project_compressive(c.S, tangent ? &dP : nullptr);
+    if (tangent) {
+      const double dnu = p_.formation_coefficient * p_.formation_exponent *
+                         (gd > 0.0 ? std::pow(gd, p_.formation_exponent - 1.0) : 0.0);
+      const double dn = dt * survive * (dnu - nu * half.d_population);
+      const Vec6 per_gd = dn * mandel::vec(per_contact) +
+                          c.n * force_decay * (1.0 - gd * (half.d_stress - half.d_population)) *
+                              mandel::vec(p_.onset_stress);
+      Mat6 dS =
+          per_gd * dgd_dD.transpose() + (0.5 * c.n * dt) * G * mandel::rotation(frame.transpose());
+      if (p_.tension_clamp)
+        dS = dP * dS;
+      *tangent += mandel::rotation(c.R) * dS;
+    }
+    s.cohorts.push_back(c);
+  }
+  s.time += dt;
+  merge(s, perturbed);
+}
+
+Mat6 Law::tangent(const State& s, const Mat3& L, double dt, bool perturbed) const {
+  State trial = s;
+  Mat6 t;
+  step(trial, L, dt, perturbed, &t);
+  return t;
+}
+
+void Law::merge(State& s, bool perturbed) const {
+  auto combine = [](Cohort& into, const Cohort& other) {
+    const Mat3 total = into.spatial_stress() + other.spatial_stress();
+    const double n = into.n + other.n;
+    into.age =
+        n > 0.0 ? (into.n * into.age + other.n * other.age) / n : 0.5 * (into.age + other.age);
+    if (other.n > into.n)
+      into.R = other.R; // the fabric orientation of the larger cohort
+    into.n = n;
+    into.age_lo = std::min(into.age_lo, other.age_lo);
+    into.age_hi = std::max(into.age_hi, other.age_hi);
+    into.S = into.R.transpose() * total * into.R;
+  };
+  // Exact merges: adjacent cohorts wholly inside one bin whose rates do not depend on age,
+  // born in the same slot of half the bin's width (by mean birth time), so that which cohorts
+  // form a group does not depend on the step once the step divides the slots.
+  auto slot = [&](const Cohort& x, std::size_t k) {
+    if (k + 1 == p_.bins())
+      return 0.0;
+    return std::floor((s.time - x.age) / (0.5 * (p_.partition.upper(k) - p_.partition.lower(k))));
+  };
+  auto& c = s.cohorts;
+  std::size_t out = 0;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    if (out > 0) {
+      Cohort& older = c[out - 1];
+      const std::size_t k = bin_of(c[i].age_lo);
+      if (older.age_hi < upper_[k] && rates_age_independent(k, perturbed) &&
+          slot(older, k) == slot(c[i], k)) {
+        combine(older, c[i]);
+        continue;
+      }
+    }
+    if (out != i)
+      c[out] = c[i];
+    ++out;
+  }
+  c.resize(out);
+  // Over capacity (ages kept under perturbation): merge the neighbours closest in log age.
+  while (c.size() > p_.max_cohorts) {
+    std::size_t best = 0;
+    double best_ratio = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i + 1 < c.size(); ++i) {
+      const double ratio = c[i].age / std::max(c[i + 1].age, 1e-300);
+      if (ratio < best_ratio) {
+        best_ratio = ratio;
+        best = i;
+      }
+    }
+    combine(c[best], c[best + 1]);
+    c.erase(c.begin() + static_cast<std::ptrdiff_t>(best) + 1);
+  }
+}
+
+Mat3 Law::stress(const State& s) const {
+  Mat3 sigma = Mat3::Zero();
+  for (const Cohort& c : s.cohorts)
+    sigma += c.spatial_stress();
+  return sigma;
+}
+
+AgeTotals Law::totals(const State& s) const {
+  AgeTotals t(p_.bins());
+  for (const Cohort& c : s.cohorts)
+    t.add(bin_of(c.age), c.n, c.spatial_stress());
+  return t;
+}
+
+} // namespace enduring::law

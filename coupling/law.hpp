@@ -1,0 +1,190 @@
+// The age-spectrum constitutive law (docs/theory.md): the stress of a material point is the sum
+// of the stresses carried by Lagrangian age cohorts of contacts (seed paper Eq. 12), each loaded
+// by the stretching through an age-dependent contact stiffness, relaxed by breakage at its own
+// rates (Eqs. 13, 23-25) and turned with the material by an objective rate (Eqs. 19-22).
+//
+// Plain C++17 + Eigen (no deal.II): `enduring point` and the FEM quadrature points run this code.
+// Conventions: L_ij = dv_i/dx_j, D = sym(L), W = skew(L); stress tension-positive
+// (common/stress.hpp); the flow frame has x along the flow, y along the vorticity, z along the
+// gradient (v_x = gamma_dot z).
+#pragma once
+
+#include "common/age_partition.hpp"
+#include "common/tensor.hpp"
+#include "coupling/mandel.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace enduring::law {
+
+/// Largest number of age bins (per-step factors live on the stack).
+inline constexpr std::size_t max_bins = 64;
+
+enum class ObjectiveRate { jaumann, green_naghdi };
+enum class StiffnessModel { isotropic, fabric };
+
+std::string to_string(ObjectiveRate r);                         ///< "jaumann", "green-naghdi"
+std::string to_string(StiffnessModel m);                        ///< "isotropic", "fabric"
+ObjectiveRate objective_rate_from_string(const std::string& s); ///< throws InputError
+StiffnessModel stiffness_model_from_string(const std::string& s);
+
+/// The contact fabric of one age bin, in the flow frame (default: isotropic).
+struct Fabric {
+  /// The 15 independent components of <n (x) n (x) n (x) n>, in this order.
+  static constexpr const char* nnnn_order[15] = {"xxxx", "yyyy", "zzzz", "xxyy", "xxzz",
+                                                 "yyzz", "xxxy", "xxxz", "xyyy", "yyyz",
+                                                 "xzzz", "yzzz", "xxyz", "xyyz", "xyzz"};
+  Mat3 nn = Mat3::Identity() / 3.0; ///< <n (x) n>, trace 1
+  std::array<double, 15> nnnn = {0.2, 0.2, 0.2, 1.0 / 15, 1.0 / 15, 1.0 / 15, 0, 0,
+                                 0,   0,   0,   0,        0,        0,        0};
+  /// <n n n n> as the Mandel 6x6 of the map X -> <n n n n> : X.
+  Mat6 nnnn_mandel() const;
+  bool operator==(const Fabric& o) const { return nn == o.nn && nnnn == o.nnnn; }
+};
+
+/// Everything the law needs; read from and written to law.prm by coupling/law_prm.hpp.
+struct Parameters {
+  AgePartition partition = AgePartition::standard();
+  /// The last `long_bins` bins hold long ages: rates of Eq. 23 (and Eqs. 24-25 when perturbed).
+  std::size_t long_bins = 9;
+  std::vector<double> population_rate; ///< 1/tau_g,k of each short bin [1/time]
+  std::vector<double> stress_rate;     ///< 1/tau_S,k of each short bin [1/time]
+  double c_s = 2.0;                    ///< long-age Weissenberg number, tau gamma_dot_eq = c_s
+  double shear_rate_min = 1e-6;        ///< gamma_dot_min in gamma_dot_eq [1/time]
+  double c_p = 0.0;                    ///< Eq. 24: 1/tau_g = c_p/a under perturbation
+  double c_f = 0.0;                    ///< Eq. 25: force change c_f/a under perturbation
+
+  StiffnessModel stiffness = StiffnessModel::isotropic;
+  /// Per bin: isotropic, the per-contact shear modulus G_k (G = 2 G_k I_sym); fabric, the
+  /// per-contact normal stiffness scale g_k = k_n d^2 of the fabric estimate.
+  std::vector<double> stiffness_scale;
+  double tangential_ratio = 0.0; ///< fabric: k_t/k_n
+  std::vector<Fabric> fabric;    ///< fabric: one per bin, flow frame
+
+  double formation_rest = 0.0;        ///< formation rate nu = nu_0 + nu_1 gamma_dot_eq^beta
+  double formation_coefficient = 0.0; ///< nu_1
+  double formation_exponent = 1.0;    ///< beta
+  /// Onset (dashpot) stress per new contact per unit gamma_dot_eq, flow frame, compressive.
+  Mat3 onset_stress = Mat3::Zero();
+
+  ObjectiveRate objective_rate = ObjectiveRate::jaumann;
+  bool tension_clamp = true;    ///< project each cohort's stress onto the compressive cone
+  std::size_t max_cohorts = 64; ///< capacity of the state (reserved once)
+
+  std::size_t bins() const { return partition.size(); }
+  std::size_t short_bins() const { return bins() - long_bins; }
+  double c_l() const { return c_p - c_f; } ///< Eq. 28's exponent
+  double formation_rate(double gamma_dot_eq) const;
+
+  /// Throws InputError naming the law.prm key, the value and what is allowed.
+  void validate() const;
+  /// The documented law.prm defaults (illustrative; `enduring fit` writes calibrated values).
+  static Parameters example();
+
+  bool operator==(const Parameters& o) const;
+};
+
+/// Contacts born in one age interval. Its stress is stored in the cohort's own frame R (which
+/// turns with the material): the spatial stress is R S R^T.
+struct Cohort {
+  double n = 0.0;            ///< contacts per volume
+  double age = 0.0;          ///< n-weighted mean age: where its rates are evaluated
+  double age_lo = 0.0;       ///< youngest contact
+  double age_hi = 0.0;       ///< oldest contact
+  Mat3 S = Mat3::Zero();     ///< stress in the cohort frame
+  Mat3 R = Mat3::Identity(); ///< cohort frame: columns = its flow, vorticity, gradient axes
+  Mat3 spatial_stress() const { return R * S * R.transpose(); }
+};
+
+/// The law's history at one material point (plain data; the Law updates it).
+struct State {
+  std::vector<Cohort> cohorts; ///< oldest first
+  /// Where new contacts are born: columns are the flow, vorticity and gradient directions in
+  /// space at the middle of the next step (the instant L stands for). Set by the caller:
+  /// identity for simple shear v_x = gamma_dot z; (e_theta, e_z, e_r) at a point of the Couette
+  /// cell. add_cohort() uses it as the frame at the current time.
+  Mat3 flow_frame = Mat3::Identity();
+  Mat3 F = Mat3::Identity(); ///< deformation gradient since the start (Green-Naghdi only)
+  double time = 0.0;         ///< time since the start (birth times = time - age)
+};
+
+class Law {
+public:
+  /// Validates the parameters (InputError) and precomputes per-bin stiffnesses.
+  explicit Law(Parameters p);
+  const Parameters& parameters() const { return p_; }
+
+  /// An empty state with room for max_cohorts cohorts (+1 for the newborn).
+  State initial_state() const;
+  /// Adds a cohort of n contacts of one age a carrying the spatial stress S, in the state's
+  /// flow frame (tests, and starting from a DEM spectrum). It is kept in age order.
+  void add_cohort(State& s, double n, double age, const Mat3& spatial_stress) const;
+
+  /// Advances every cohort by dt under a velocity gradient L held constant over the step,
+  /// ages them, opens the newborn cohort and merges where allowed. perturbed switches on the
+  /// slow rates of Eqs. 24-25. If tangent is given it receives d sigma_{n+1} / d D (Mandel
+  /// 6x6 at fixed W, docs/theory.md "Tangent").
+  void step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent = nullptr) const;
+  /// The consistent tangent of the step from s (s itself is not changed).
+  Mat6 tangent(const State& s, const Mat3& L, double dt, bool perturbed) const;
+
+  /// sigma = sum over cohorts (Eq. 12), spatial frame.
+  Mat3 stress(const State& s) const;
+  /// Population and stress summed onto the age partition.
+  AgeTotals totals(const State& s) const;
+
+  /// Per-contact stiffness of bin k as a Mandel 6x6 (d<f r>/dt = G : D in the cohort frame).
+  const Mat6& stiffness(std::size_t k) const { return stiffness_[k]; }
+
+  /// Exact integrals of the population and stress rates over ages [a0, a1] at gamma_dot_eq gd,
+  /// with their derivatives with respect to gd (Eqs. 23-25).
+  struct RateIntegrals {
+    double population = 0.0, stress = 0.0;
+    double d_population = 0.0, d_stress = 0.0;
+  };
+  RateIntegrals integrate_rates(double a0, double a1, double gamma_dot_eq, bool perturbed) const;
+  /// The same with the bin of a0 known.
+  RateIntegrals integrate_rates(double a0, double a1, double gamma_dot_eq, bool perturbed,
+                                std::size_t first_bin) const;
+
+private:
+  bool rates_age_independent(std::size_t bin, bool perturbed) const;
+  /// Mean per-contact stiffness over the ages [a0, a1] a cohort passes in one step when it
+  /// crosses an edge (exact for the piecewise-constant G_k); first = bin of a0.
+  const Mat6& mean_stiffness(double a0, double a1, std::size_t first, Mat6& scratch) const;
+  /// The same for the newborn cohort, weighted by how long each age is held in the step.
+  const Mat6& newborn_stiffness(double dt, Mat6& scratch) const;
+  void merge(State& s, bool perturbed) const;
+
+  /// Bin of age a (inline: the hot loop's lookup). upper_[k] is bin k's upper edge.
+  std::size_t bin_of(double a) const {
+    return static_cast<std::size_t>(std::upper_bound(upper_.begin(), upper_.end() - 1, a) -
+                                    upper_.begin());
+  }
+
+  Parameters p_;
+  std::vector<Mat6> stiffness_;
+  std::vector<double> upper_;
+};
+
+/// gamma_dot_eq = sqrt(2 D:D + gamma_dot_min^2) (Eq. 23, regularized).
+double equivalent_shear_rate(const Mat3& D, double shear_rate_min);
+
+/// Projects a symmetric S onto the negative semidefinite cone (no tensile normal stress along
+/// any direction: n.S.n <= 0 for all n). Returns true if S changed; dP, if given, receives the
+/// Mandel derivative of the projection at S (identity when it did not change).
+bool project_compressive(Mat3& S, Mat6* dP = nullptr);
+
+/// exp(A) of a 3x3 matrix (scaling and squaring); exactly orthogonal use goes through
+/// spin_rotation instead.
+Mat3 expm(const Mat3& A);
+/// exp(W h) for a skew W by Rodrigues' formula: an exactly orthogonal rotation.
+Mat3 spin_rotation(const Mat3& W, double h);
+/// The rotation of the polar decomposition F = R U (det F > 0).
+Mat3 polar_rotation(const Mat3& F);
+
+} // namespace enduring::law

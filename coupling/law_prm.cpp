@@ -1,0 +1,263 @@
+#include "coupling/law_prm.hpp"
+
+#include "common/error.hpp"
+
+#include <cmath>
+#include <cstdlib>
+#include <sstream>
+#include <utility>
+#include <vector>
+
+namespace enduring::law {
+
+namespace {
+
+namespace Patterns = params::Patterns;
+
+std::string number(double v) {
+  std::ostringstream o;
+  o.precision(17);
+  o << v;
+  return o.str();
+}
+
+std::string list(const std::vector<double>& v) {
+  std::string s;
+  for (std::size_t i = 0; i < v.size(); ++i)
+    s += (i ? ", " : "") + number(v[i]);
+  return s;
+}
+
+/// Symmetric tensor as "xx, yy, zz, yz, xz, xy".
+std::vector<double> components(const Mat3& a) {
+  return {a(0, 0), a(1, 1), a(2, 2), a(1, 2), a(0, 2), a(0, 1)};
+}
+
+Mat3 tensor(const std::vector<double>& c) {
+  Mat3 a;
+  a << c[0], c[5], c[4], c[5], c[1], c[3], c[4], c[3], c[2];
+  return a;
+}
+
+std::vector<double> parse_list(const std::string& text, const std::string& key) {
+  std::vector<double> v;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    const auto b = item.find_first_not_of(" \t");
+    if (b == std::string::npos)
+      continue;
+    char* end = nullptr;
+    const double x = std::strtod(item.c_str() + b, &end);
+    while (end && (*end == ' ' || *end == '\t'))
+      ++end;
+    if (end == nullptr || *end != '\0' || !std::isfinite(x))
+      throw InputError(key, text, "a comma-separated list of finite numbers");
+    v.push_back(x);
+  }
+  return v;
+}
+
+/// "isotropic" or one group of `width` numbers per bin, groups separated by ';'.
+std::vector<std::vector<double>> parse_groups(const std::string& text, const std::string& key,
+                                              std::size_t width) {
+  std::vector<std::vector<double>> groups;
+  std::stringstream ss(text);
+  std::string group;
+  while (std::getline(ss, group, ';')) {
+    auto g = parse_list(group, key);
+    if (g.size() != width)
+      throw InputError(key, text,
+                       "'isotropic' or groups of " + std::to_string(width) +
+                           " numbers, one group per bin, separated by ';'");
+    groups.push_back(std::move(g));
+  }
+  return groups;
+}
+
+bool is_isotropic(const std::vector<Fabric>& f) {
+  for (const Fabric& x : f)
+    if (!(x == Fabric{}))
+      return false;
+  return true;
+}
+
+struct Entry {
+  std::string section, key, value;
+};
+
+std::vector<Entry> entries(const Parameters& p) {
+  std::string nn, nnnn;
+  if (is_isotropic(p.fabric)) {
+    nn = nnnn = "isotropic";
+  } else {
+    for (std::size_t k = 0; k < p.fabric.size(); ++k) {
+      nn += (k ? "; " : "") + list(components(p.fabric[k].nn));
+      nnnn += (k ? "; " : "") +
+              list(std::vector<double>(p.fabric[k].nnnn.begin(), p.fabric[k].nnnn.end()));
+    }
+  }
+  return {
+      {"Age partition", "Edges", list(p.partition.interior_edges())},
+      {"Age partition", "Long age bins", std::to_string(p.long_bins)},
+      {"Breakage", "Population rates", list(p.population_rate)},
+      {"Breakage", "Stress rates", list(p.stress_rate)},
+      {"Breakage", "Long-age Weissenberg number", number(p.c_s)},
+      {"Breakage", "Minimum shear rate", number(p.shear_rate_min)},
+      {"Breakage", "Perturbation population coefficient", number(p.c_p)},
+      {"Breakage", "Perturbation force coefficient", number(p.c_f)},
+      {"Loading", "Stiffness model", to_string(p.stiffness)},
+      {"Loading", "Stiffness scales", list(p.stiffness_scale)},
+      {"Loading", "Tangential stiffness ratio", number(p.tangential_ratio)},
+      {"Loading", "Fabric nn", nn},
+      {"Loading", "Fabric nnnn", nnnn},
+      {"Formation", "Rate at rest", number(p.formation_rest)},
+      {"Formation", "Rate coefficient", number(p.formation_coefficient)},
+      {"Formation", "Rate exponent", number(p.formation_exponent)},
+      {"Formation", "Onset stress", list(components(p.onset_stress))},
+      {"Integration", "Objective rate", to_string(p.objective_rate)},
+      {"Integration", "Tension clamp", p.tension_clamp ? "true" : "false"},
+      {"Integration", "Maximum cohorts", std::to_string(p.max_cohorts)},
+  };
+}
+
+} // namespace
+
+void declare(params::Registry& r) {
+  const auto defaults = entries(Parameters::example());
+  auto value = [&](const std::string& key) {
+    for (const Entry& e : defaults)
+      if (e.key == key)
+        return e.value;
+    throw std::logic_error("no default for " + key);
+  };
+  const Patterns::List rates(Patterns::Double(0.0), 0, 1000, ",");
+  r.enter("Age partition");
+  r.declare(
+      "Edges", value("Edges"), Patterns::List(Patterns::Double(0.0), 0, 1000, ","),
+      "Interior age-bin edges a_1 < a_2 < ... [time]; bins are [0, a_1), ..., [a_last, inf).");
+  r.declare("Long age bins", value("Long age bins"), Patterns::Integer(0),
+            "How many of the last bins hold long ages: their rates follow tau gamma_dot_eq = "
+            "c_s (Eq. 23) and, under perturbation, c_p/a and c_f/a (Eqs. 24-25).");
+  r.leave();
+  r.enter("Breakage");
+  r.declare("Population rates", value("Population rates"), rates,
+            "1/tau_g,k of each short bin [1/time], the measured age-dependent breakage rates.");
+  r.declare("Stress rates", value("Stress rates"), rates,
+            "1/tau_S,k of each short bin [1/time], the measured stress-loss rates.");
+  r.declare("Long-age Weissenberg number", value("Long-age Weissenberg number"),
+            Patterns::Double(0.0), "c_s of Eq. 23, tau gamma_dot_eq = c_s [-], > 0.");
+  r.declare("Minimum shear rate", value("Minimum shear rate"), Patterns::Double(0.0),
+            "gamma_dot_min in gamma_dot_eq = sqrt(2 D:D + gamma_dot_min^2) [1/time].");
+  r.declare("Perturbation population coefficient", value("Perturbation population coefficient"),
+            Patterns::Double(0.0), "c_p of Eq. 24: 1/tau_g = c_p/a under perturbation [-].");
+  r.declare("Perturbation force coefficient", value("Perturbation force coefficient"),
+            Patterns::Double(), "c_f of Eq. 25 [-]; c_l = c_p - c_f >= 0 is Eq. 28's exponent.");
+  r.leave();
+  r.enter("Loading");
+  r.declare("Stiffness model", value("Stiffness model"), Patterns::Selection("isotropic|fabric"),
+            "isotropic: G_k = 2 g_k I_sym per contact; fabric: g_k [N4 + alpha (sym(D A) - "
+            "N4)] from the bin's fabric A = <n n>, N4 = <n n n n>.");
+  r.declare("Stiffness scales", value("Stiffness scales"), rates,
+            "g_k, one per bin [stress * volume per contact]: the calibrated stiffness scale.");
+  r.declare("Tangential stiffness ratio", value("Tangential stiffness ratio"),
+            Patterns::Double(0.0), "alpha = k_t/k_n of the fabric model [-].");
+  r.declare("Fabric nn", value("Fabric nn"), Patterns::Anything(),
+            "'isotropic' or, per bin, <n n> as xx, yy, zz, yz, xz, xy in the flow frame (x flow, "
+            "y vorticity, z gradient); bins separated by ';'.");
+  r.declare("Fabric nnnn", value("Fabric nnnn"), Patterns::Anything(),
+            "'isotropic' or, per bin, the 15 components xxxx yyyy zzzz xxyy xxzz yyzz xxxy "
+            "xxxz xyyy yyyz xzzz yzzz xxyz xyyz xyzz of <n n n n> (comma-separated); bins "
+            "separated by ';'.");
+  r.leave();
+  r.enter("Formation");
+  r.declare("Rate at rest", value("Rate at rest"), Patterns::Double(0.0),
+            "nu_0 of nu = nu_0 + nu_1 gamma_dot_eq^beta [contacts per volume per time].");
+  r.declare("Rate coefficient", value("Rate coefficient"), Patterns::Double(0.0), "nu_1.");
+  r.declare("Rate exponent", value("Rate exponent"), Patterns::Double(0.0), "beta > 0 [-].");
+  r.declare("Onset stress", value("Onset stress"), Patterns::List(Patterns::Double(), 6, 6, ","),
+            "Onset (dashpot) stress per new contact per unit gamma_dot_eq, xx, yy, zz, yz, xz, "
+            "xy in the flow frame [stress * volume * time]; must be compressive.");
+  r.leave();
+  r.enter("Integration");
+  r.declare("Objective rate", value("Objective rate"), Patterns::Selection("jaumann|green-naghdi"),
+            "Objective stress rate: Jaumann (Eqs. 19-22) or Green-Naghdi (for comparison).");
+  r.declare("Tension clamp", value("Tension clamp"), Patterns::Bool(),
+            "Project every cohort's stress onto the compressive cone (no tensile normal stress "
+            "along any contact direction).");
+  r.declare("Maximum cohorts", value("Maximum cohorts"), Patterns::Integer(2, 100000),
+            "Capacity of the cohort list; beyond it neighbours closest in log age merge.");
+  r.leave();
+}
+
+Parameters read(const params::Registry& r, const std::string& prefix) {
+  const std::string base = prefix.empty() ? "" : prefix + "/";
+  auto get = [&](const std::string& path) { return r.get(base + path); };
+  auto real = [&](const std::string& path) { return r.get_double(base + path); };
+  Parameters p;
+  p.partition = AgePartition::parse(get("Age partition/Edges"), "Age partition/Edges");
+  p.long_bins = static_cast<std::size_t>(r.get_integer(base + "Age partition/Long age bins"));
+  p.population_rate = parse_list(get("Breakage/Population rates"), "Breakage/Population rates");
+  p.stress_rate = parse_list(get("Breakage/Stress rates"), "Breakage/Stress rates");
+  p.c_s = real("Breakage/Long-age Weissenberg number");
+  p.shear_rate_min = real("Breakage/Minimum shear rate");
+  p.c_p = real("Breakage/Perturbation population coefficient");
+  p.c_f = real("Breakage/Perturbation force coefficient");
+  p.stiffness = stiffness_model_from_string(get("Loading/Stiffness model"));
+  p.stiffness_scale = parse_list(get("Loading/Stiffness scales"), "Loading/Stiffness scales");
+  p.tangential_ratio = real("Loading/Tangential stiffness ratio");
+  const std::string nn = get("Loading/Fabric nn"), nnnn = get("Loading/Fabric nnnn");
+  if ((nn == "isotropic") != (nnnn == "isotropic"))
+    throw InputError("Loading/Fabric nnnn", nnnn,
+                     "'isotropic' exactly when Fabric nn is 'isotropic'");
+  if (nn == "isotropic") {
+    p.fabric.assign(p.bins(), Fabric{});
+  } else {
+    const auto a = parse_groups(nn, "Loading/Fabric nn", 6);
+    const auto b = parse_groups(nnnn, "Loading/Fabric nnnn", 15);
+    if (a.size() != p.bins() || b.size() != p.bins())
+      throw InputError("Loading/Fabric nn", nn,
+                       "one group per bin in both Fabric nn and Fabric nnnn (" +
+                           std::to_string(p.bins()) + " bins)");
+    p.fabric.resize(p.bins());
+    for (std::size_t k = 0; k < p.bins(); ++k) {
+      p.fabric[k].nn = tensor(a[k]);
+      std::copy(b[k].begin(), b[k].end(), p.fabric[k].nnnn.begin());
+    }
+  }
+  p.formation_rest = real("Formation/Rate at rest");
+  p.formation_coefficient = real("Formation/Rate coefficient");
+  p.formation_exponent = real("Formation/Rate exponent");
+  p.onset_stress = tensor(parse_list(get("Formation/Onset stress"), "Formation/Onset stress"));
+  p.objective_rate = objective_rate_from_string(get("Integration/Objective rate"));
+  p.tension_clamp = r.get_bool(base + "Integration/Tension clamp");
+  p.max_cohorts = static_cast<std::size_t>(r.get_integer(base + "Integration/Maximum cohorts"));
+  p.validate();
+  return p;
+}
+
+Parameters read_file(const std::string& path) {
+  params::Registry r;
+  declare(r);
+  r.parse_file(path);
+  return read(r);
+}
+
+std::string to_prm(const Parameters& p) {
+  std::ostringstream o;
+  o << "# law.prm: the age-spectrum law (docs/theory.md). Units: nondimensional (m = R = 1).\n";
+  std::string section;
+  for (const Entry& e : entries(p)) {
+    if (e.section != section) {
+      if (!section.empty())
+        o << "end\n";
+      o << "subsection " << e.section << "\n";
+      section = e.section;
+    }
+    o << "  set " << e.key << " = " << e.value << "\n";
+  }
+  o << "end\n";
+  return o.str();
+}
+
+} // namespace enduring::law

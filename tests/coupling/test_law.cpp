@@ -1,0 +1,438 @@
+// The age-spectrum law against closed forms (docs/theory.md): exact relaxation, the per-cohort
+// power law of Eqs. 24-28, Jaumann start-up in simple shear, objectivity, the consistent
+// tangent, time-step convergence and the tension clamp.
+#include "coupling/law.hpp"
+#include "law_fixtures.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+using namespace enduring;
+using namespace enduring::law;
+using namespace enduring::law::testing;
+
+namespace {
+
+const Mat3 stressed = (Mat3() << -3.0, 0.4, 0.7, 0.4, -2.0, -0.2, 0.7, -0.2, -2.5).finished();
+
+double advance(const Law& law, State& s, const Mat3& L, double dt, double T, bool perturbed) {
+  const auto n = static_cast<int>(std::lround(T / dt));
+  for (int i = 0; i < n; ++i)
+    law.step(s, L, dt, perturbed);
+  return n * dt;
+}
+
+} // namespace
+
+TEST(Relaxation, ConstantRatesAreExactForAnyStep) {
+  const double rg = 0.3, rs = 0.7;
+  const Law law(single_bin(rg, rs));
+  for (double dt : {1e-3, 0.1, 1.0, 2.5, 10.0}) {
+    State s = law.initial_state();
+    law.add_cohort(s, 2.0, 0.0, stressed);
+    const double t = advance(law, s, Mat3::Zero(), dt, 10.0, false);
+    const double e = relative(law.stress(s), std::exp(-rs * t) * stressed);
+    std::printf("constant rates, dt %g: relative error %.2e\n", dt, e);
+    EXPECT_LT(e, 1e-12) << "dt " << dt;
+    EXPECT_NEAR(s.cohorts[0].n / (2.0 * std::exp(-rg * t)), 1.0, 1e-12) << "dt " << dt;
+  }
+}
+
+TEST(Relaxation, ConstantRatesWithLoadingAreExactForAnyStep) {
+  // S' = 2 G n0 e^{-rg t} D - rs S (no spin): S = e^{-rs t} S0 + 2 G n0 D (e^{-rs t} -
+  // e^{-rg t}) / (rg - rs).
+  const double rg = 0.3, rs = 0.7, G = 1.5, n0 = 2.0;
+  const Law law(single_bin(rg, rs, G));
+  const Mat3 L = (Mat3() << 0.2, 0.05, 0.0, 0.05, -0.1, 0.03, 0.0, 0.03, -0.1).finished();
+  for (double dt : {1e-3, 0.1, 1.0, 10.0}) {
+    State s = law.initial_state();
+    law.add_cohort(s, n0, 0.0, stressed);
+    const double t = advance(law, s, L, dt, 10.0, false);
+    const Mat3 exact = std::exp(-rs * t) * stressed +
+                       2.0 * G * n0 * (std::exp(-rs * t) - std::exp(-rg * t)) / (rg - rs) * L;
+    const double e = relative(law.stress(s), exact);
+    std::printf("constant rates with loading, dt %g: relative error %.2e\n", dt, e);
+    EXPECT_LT(e, 1e-12) << "dt " << dt;
+  }
+}
+
+TEST(Relaxation, SlowRatesGivePerCohortPowerLawForAnyStep) {
+  // A long-age cohort of age a_s at the stop, perturbed, gamma_dot_min = 0: 1/tau_g = c_p/a and
+  // 1/tau_S = (c_p - c_f)/a (Eqs. 24-25), so S = S_s (a_s/(a_s + t))^{c_l}, n ~ (...)^{c_p}.
+  Parameters p = single_bin(0.0, 0.0);
+  p.partition = AgePartition({1.0});
+  p.long_bins = 1;
+  p.shear_rate_min = 0.0;
+  p.c_p = 0.35;
+  p.c_f = 0.12;
+  p.stiffness_scale = {1.0, 1.0};
+  p.fabric = {Fabric{}, Fabric{}};
+  const Law law(p);
+  const double a_s = 2.5;
+  for (double dt : {1e-3, 0.1, 1.0, 7.0, 50.0}) {
+    State s = law.initial_state();
+    law.add_cohort(s, 1.0, a_s, stressed);
+    const double t = advance(law, s, Mat3::Zero(), dt, 100.0, true);
+    const double ratio = a_s / (a_s + t);
+    const double e = relative(law.stress(s), std::pow(ratio, p.c_l()) * stressed);
+    std::printf("power law, dt %g: relative error %.2e\n", dt, e);
+    EXPECT_LT(e, 1e-12) << dt;
+    EXPECT_NEAR(s.cohorts[0].n / std::pow(ratio, p.c_p), 1.0, 1e-12) << dt;
+  }
+}
+
+namespace {
+
+// Closed forms of one isotropic cohort, sigma' - W sigma + sigma W = 2 G D - sigma gamma_dot/c_s,
+// in start-up of simple shear v_x = gamma_dot z (docs/theory.md, "Jaumann start-up").
+double shear_stress(double G, double cs, double g) {
+  return G * cs / (1 + cs * cs) * (1 - std::exp(-g / cs) * (std::cos(g) - cs * std::sin(g)));
+}
+double first_normal_difference(double G, double cs, double g) {
+  return 2 * G * cs / (1 + cs * cs) * (cs - std::exp(-g / cs) * (cs * std::cos(g) + std::sin(g)));
+}
+
+struct StartupError {
+  double shear = 0.0, normal = 0.0;
+};
+
+StartupError startup_error(double cs, double dt, double strain) {
+  const double rate = 1.0, G = 1.3;
+  const Law law(single_bin(0.0, rate / cs, G));
+  State s = law.initial_state();
+  law.add_cohort(s, 1.0, 0.0, Mat3::Zero());
+  StartupError e;
+  const auto n = static_cast<int>(std::lround(strain / (rate * dt)));
+  for (int i = 1; i <= n; ++i) {
+    law.step(s, shear(rate), dt, false);
+    const Mat3 sigma = law.stress(s);
+    const double g = rate * dt * i;
+    e.shear = std::max(e.shear, std::abs(sigma(0, 2) - shear_stress(G, cs, g)));
+    e.normal =
+        std::max(e.normal, std::abs(sigma(0, 0) - sigma(2, 2) - first_normal_difference(G, cs, g)));
+  }
+  const double scale = G * cs / (1 + cs * cs);
+  e.shear /= scale;
+  e.normal /= scale;
+  return e;
+}
+
+} // namespace
+
+TEST(Jaumann, StartUpInSimpleShearMatchesClosedFormAtSecondOrder) {
+  for (double cs : {0.5, 2.0, 8.0}) {
+    const double strain = 30.0;
+    const StartupError coarse = startup_error(cs, 0.04, strain);
+    const StartupError fine = startup_error(cs, 0.02, strain);
+    const StartupError finer = startup_error(cs, 0.01, strain);
+    const double order_shear = std::log2(fine.shear / finer.shear);
+    const double order_normal = std::log2(fine.normal / finer.normal);
+    std::printf("c_s %4.1f: max error / (G c_s/(1+c_s^2)) at dt 0.04, 0.02, 0.01: shear %.3e "
+                "%.3e %.3e, N1 %.3e %.3e %.3e; orders %.3f %.3f\n",
+                cs, coarse.shear, fine.shear, finer.shear, coarse.normal, fine.normal, finer.normal,
+                order_shear, order_normal);
+    EXPECT_NEAR(order_shear, 2.0, 0.1) << cs;
+    EXPECT_NEAR(order_normal, 2.0, 0.1) << cs;
+    EXPECT_LT(finer.shear, 5e-5) << cs;
+    EXPECT_LT(finer.normal, 2e-4) << cs;
+  }
+}
+
+TEST(Jaumann, NormalStressDifferenceHasTheSignOfTheSpin) {
+  // Steady state: sigma_xz = G c_s/(1+c_s^2) > 0 and N1 = c_s * 2 sigma_xz > 0 for gamma_dot > 0
+  // (a wrong spin sign gives N1 < 0 with the same sigma_xz).
+  const double cs = 1.5, G = 1.0;
+  const Law law(single_bin(0.0, 1.0 / cs, G));
+  State s = law.initial_state();
+  law.add_cohort(s, 1.0, 0.0, Mat3::Zero());
+  advance(law, s, shear(1.0), 0.002, 60.0, false);
+  const Mat3 sigma = law.stress(s);
+  EXPECT_NEAR(sigma(0, 2), G * cs / (1 + cs * cs), 1e-5);
+  EXPECT_NEAR(sigma(0, 0) - sigma(2, 2), 2 * G * cs * cs / (1 + cs * cs), 1e-5);
+  EXPECT_GT(sigma(0, 0) - sigma(2, 2), 0.0);
+}
+
+TEST(GreenNaghdi, StartUpHasNoJaumannOscillation) {
+  // Same single cohort, c_s = 8: Jaumann overshoots to ~G at gamma ~ pi/2 and settles at
+  // G c_s/(1+c_s^2); Green-Naghdi's spin vanishes in steady shear, so sigma_xz rises
+  // monotonically to the unrotated Maxwell value G c_s (docs/theory.md, Sec. 7).
+  const double cs = 8.0, G = 1.0, dt = 0.01;
+  for (ObjectiveRate rate : {ObjectiveRate::jaumann, ObjectiveRate::green_naghdi}) {
+    Parameters p = single_bin(0.0, 1.0 / cs, G);
+    p.objective_rate = rate;
+    const Law law(p);
+    State s = law.initial_state();
+    law.add_cohort(s, 1.0, 0.0, Mat3::Zero());
+    bool monotonic = true;
+    double previous = 0.0;
+    for (int i = 0; i < 20000; ++i) {
+      law.step(s, shear(1.0), dt, false);
+      const double sxz = law.stress(s)(0, 2);
+      monotonic = monotonic && sxz >= previous;
+      previous = sxz;
+    }
+    if (rate == ObjectiveRate::jaumann) {
+      EXPECT_FALSE(monotonic);
+      EXPECT_NEAR(previous, G * cs / (1 + cs * cs), 1e-4);
+    } else {
+      EXPECT_TRUE(monotonic);
+      EXPECT_NEAR(previous, G * cs, 1e-3 * G * cs);
+    }
+  }
+}
+
+namespace {
+
+/// sigma(t) of the full law under a varied history (shear, reversal, stop, perturbed rest,
+/// extension), optionally with a superposed rigid rotation Q(t) = exp(t Omega).
+std::vector<Mat3> history(const Law& law, const State& start, const Mat3& Omega, double dt,
+                          std::vector<Mat3>* rotations) {
+  State s = start;
+  std::vector<Mat3> out;
+  const double T = 6.0;
+  const auto n = static_cast<int>(std::lround(T / dt));
+  for (int i = 0; i < n; ++i) {
+    const double t = (i + 0.5) * dt;
+    Mat3 L = shear(0.3 * std::sin(2.0 * t) + (t < 2.0 ? 0.1 : 0.0));
+    if (t > 4.0)
+      L = Mat3::Zero();
+    if (t > 5.0)
+      L.diagonal() << 0.05, -0.02, -0.03;
+    const bool perturbed = t > 4.0;
+    const Mat3 Qmid = spin_rotation(Omega, t);
+    const Mat3 Lrot = Qmid * L * Qmid.transpose() + Omega; // L' = Q L Q^T + Q' Q^T
+    s.flow_frame = Qmid * start.flow_frame;
+    law.step(s, Lrot, dt, perturbed);
+    const Mat3 Qend = spin_rotation(Omega, (i + 1) * dt);
+    out.push_back(law.stress(s));
+    if (rotations)
+      rotations->push_back(Qend);
+  }
+  return out;
+}
+
+State stressed_state(const Law& law) {
+  State s = law.initial_state();
+  advance(law, s, shear(0.2), 0.01, 20.0, false); // steady shear: a full spectrum of cohorts
+  return s;
+}
+
+double objectivity_error(const Law& law, const Mat3& Omega, double dt) {
+  const State start = stressed_state(law);
+  const auto plain = history(law, start, Mat3::Zero(), dt, nullptr);
+  std::vector<Mat3> Q;
+  const auto turned = history(law, start, Omega, dt, &Q);
+  double worst = 0.0;
+  for (std::size_t i = 0; i < plain.size(); ++i)
+    worst =
+        std::max(worst, (turned[i] - Q[i] * plain[i] * Q[i].transpose()).norm() / plain[i].norm());
+  return worst;
+}
+
+Mat3 spin_about(const Vec3& axis, double rate) {
+  const Vec3 w = rate * axis.normalized();
+  Mat3 W;
+  W << 0, -w(2), w(1), w(2), 0, -w(0), -w(1), w(0), 0;
+  return W;
+}
+
+} // namespace
+
+TEST(Objectivity, RotationAboutTheVorticityAxisIsExact) {
+  // The Couette case: the flow frame turns about the vorticity axis. Jaumann: exactly rotated.
+  const Law law(full_law());
+  for (double dt : {0.01, 0.05}) {
+    const double e = objectivity_error(law, spin_about(Vec3(0, 1, 0), 0.7), dt);
+    std::printf("Jaumann, rotation about the vorticity axis, dt %.2f: max relative error %.2e\n",
+                dt, e);
+    EXPECT_LT(e, 1e-12) << dt;
+  }
+}
+
+TEST(Objectivity, AnyRotationConvergesAtSecondOrder) {
+  for (ObjectiveRate rate : {ObjectiveRate::jaumann, ObjectiveRate::green_naghdi}) {
+    const Law law(full_law(rate));
+    const Mat3 Omega = spin_about(Vec3(1, 2, 0.5), 0.8);
+    const double coarse = objectivity_error(law, Omega, 0.02);
+    const double fine = objectivity_error(law, Omega, 0.01);
+    std::printf("%s, rotation about (1,2,0.5): errors %.3e %.3e, order %.2f\n",
+                to_string(rate).c_str(), coarse, fine, std::log2(coarse / fine));
+    EXPECT_GT(std::log2(coarse / fine), 1.8);
+    EXPECT_LT(fine, 1e-3);
+  }
+}
+
+TEST(Objectivity, GreenNaghdiRotationAboutTheVorticityAxisIsRotatedToStepOrder) {
+  const Law law(full_law(ObjectiveRate::green_naghdi));
+  EXPECT_LT(objectivity_error(law, spin_about(Vec3(0, 1, 0), 0.7), 0.01), 1e-3);
+}
+
+namespace {
+
+Mat6 finite_difference_tangent(const Law& law, const State& s, const Mat3& L, double dt,
+                               bool perturbed) {
+  Mat6 t;
+  const double h = 1e-6;
+  for (int k = 0; k < 6; ++k) {
+    State plus = s, minus = s;
+    const Mat3 E = mandel::basis(k);
+    law.step(plus, L + h * E, dt, perturbed);
+    law.step(minus, L - h * E, dt, perturbed);
+    t.col(k) = mandel::vec(law.stress(plus) - law.stress(minus)) / (2 * h);
+  }
+  return t;
+}
+
+} // namespace
+
+TEST(Tangent, MatchesFiniteDifferences) {
+  // The full law with the clamp off: in steady shear some cohorts sit on the clamp's kink,
+  // where a finite difference straddles it (the active clamp is checked below).
+  Parameters p = full_law();
+  p.tension_clamp = false;
+  const Law law(p);
+  const State start = stressed_state(law);
+  const Mat3 L = shear(0.2) + (Mat3() << 0.02, 0, 0, 0, -0.01, 0.01, 0, -0.01, -0.01).finished();
+  for (bool perturbed : {false, true})
+    for (double dt : {1e-3, 0.05}) {
+      const Mat6 exact = law.tangent(start, L, dt, perturbed);
+      const Mat6 fd = finite_difference_tangent(law, start, L, dt, perturbed);
+      const double e = (exact - fd).norm() / exact.norm();
+      std::printf("tangent dt %.3f perturbed %d: |C - C_fd|/|C| = %.2e\n", dt, perturbed, e);
+      EXPECT_LT(e, 1e-6) << dt << " " << perturbed;
+    }
+}
+
+TEST(Tangent, IncludesTheActiveTensionClamp) {
+  // Isotropic cohort loaded in extension: the clamp is active and its derivative counts.
+  Parameters p = single_bin(0.1, 0.2, 1.0);
+  p.tension_clamp = true;
+  const Law law(p);
+  State s = law.initial_state();
+  law.add_cohort(s, 1.0, 0.0, -Mat3::Identity());
+  Mat3 L = Mat3::Zero();
+  L.diagonal() << 0.8, -0.3, -0.5;
+  L(0, 1) = 0.1;
+  advance(law, s, L, 0.1, 3.0, false);
+  State check = s;
+  law.step(check, L, 0.1, false);
+  ASSERT_GT(Eigen::SelfAdjointEigenSolver<Mat3>(-law.stress(check)).eigenvalues().minCoeff(),
+            -1e-14);
+  const Mat6 exact = law.tangent(s, L, 0.1, false);
+  const Mat6 fd = finite_difference_tangent(law, s, L, 0.1, false);
+  EXPECT_LT((exact - fd).norm() / exact.norm(), 1e-6);
+}
+
+TEST(TensionClamp, NoCohortCarriesTensionAlongItsContacts) {
+  // Extension along x loads an isotropic cohort to sigma_xx > 0 without the clamp.
+  Parameters p = single_bin(0.0, 0.5, 1.0);
+  p.stiffness = StiffnessModel::fabric;
+  p.fabric = {sheared_fabric(0.5)};
+  p.tangential_ratio = 0.3;
+  Mat3 L = Mat3::Zero();
+  L.diagonal() << 0.5, -0.1, -0.4;
+  L(0, 2) = 0.3;
+  const std::vector<Vec3> directions = {Vec3(1, 0, 0),  Vec3(0, 1, 0), Vec3(0, 0, 1),
+                                        Vec3(1, 0, -1), Vec3(1, 0, 1), Vec3(1, 0, -0.3),
+                                        Vec3(0, 1, 1),  Vec3(1, 1, -1)};
+  for (bool clamp : {false, true}) {
+    p.tension_clamp = clamp;
+    const Law law(p);
+    State s = law.initial_state();
+    law.add_cohort(s, 1.0, 0.0, -0.05 * Mat3::Identity());
+    double worst = -1e300;
+    for (int i = 0; i < 200; ++i) {
+      law.step(s, L, 0.02, false);
+      const Mat3 sigma = law.stress(s);
+      for (const Vec3& d : directions)
+        worst = std::max(worst, d.normalized().dot(sigma * d.normalized()));
+    }
+    if (clamp)
+      EXPECT_LE(worst, 1e-14);
+    else
+      EXPECT_GT(worst, 0.05); // the case would carry tension otherwise
+  }
+}
+
+TEST(TensionClamp, ProjectionIsTheNearestCompressiveStress) {
+  Mat3 S = (Mat3() << 0.3, 0.2, 0.0, 0.2, -1.0, 0.1, 0.0, 0.1, -0.5).finished();
+  const Mat3 before = S;
+  ASSERT_TRUE(project_compressive(S));
+  Eigen::SelfAdjointEigenSolver<Mat3> e(before);
+  const Vec3 l = e.eigenvalues().cwiseMin(0.0);
+  EXPECT_LT((S - e.eigenvectors() * l.asDiagonal() * e.eigenvectors().transpose()).norm(), 1e-14);
+  Mat3 compressive = -Mat3::Identity();
+  EXPECT_FALSE(project_compressive(compressive));
+}
+
+namespace {
+
+Mat3 oscillatory_final_stress(const Parameters& p, double dt, bool preload = false) {
+  const Law law(p);
+  State s = law.initial_state();
+  if (preload)
+    law.add_cohort(s, 1.0, 0.7, -Mat3::Identity());
+  const double T = 4.0;
+  const auto n = static_cast<int>(std::lround(T / dt));
+  for (int i = 0; i < n; ++i) {
+    // Exact mean of gamma_dot(t) = 0.1 + 0.4 sin(3 t) over the step.
+    const double t0 = i * dt, t1 = (i + 1) * dt;
+    const double mean = 0.1 + 0.4 * (std::cos(3 * t0) - std::cos(3 * t1)) / (3 * dt);
+    law.step(s, shear(mean), dt, false);
+  }
+  return law.stress(s);
+}
+
+} // namespace
+
+TEST(Convergence, OscillatoryShearWithRateDependentRatesIsSecondOrder) {
+  // Long-age rates gamma_dot_eq/c_s change within every step; formation, onset stress and
+  // loading all depend on the rate; cohorts merge in the short bin and cross its edge. Steps
+  // divide the merge slots (half the short bin), so the grouping does not depend on dt.
+  Parameters p = single_bin(0.0, 0.0);
+  p.partition = AgePartition({0.5});
+  p.long_bins = 1;
+  p.population_rate = {0.4};
+  p.stress_rate = {0.6};
+  p.stiffness_scale = {1.0, 2.0};
+  p.fabric = {Fabric{}, Fabric{}};
+  p.c_s = 1.5;
+  p.shear_rate_min = 0.05;
+  p.formation_coefficient = 5.0;
+  p.formation_rest = 0.5;
+  p.onset_stress = -0.1 * Mat3::Identity();
+  const Mat3 reference = oscillatory_final_stress(p, 1.0 / 3200, true);
+  double previous = 0.0;
+  for (double dt : {1.0 / 100, 1.0 / 200, 1.0 / 400}) {
+    const double e = relative(oscillatory_final_stress(p, dt, true), reference);
+    std::printf("oscillatory dt %.4f: relative error %.3e", dt, e);
+    if (previous > 0.0) {
+      std::printf(", order %.2f", std::log2(previous / e));
+      EXPECT_GT(std::log2(previous / e), 1.8);
+    }
+    std::printf("\n");
+    EXPECT_LT(e, 1e-4);
+    previous = e;
+  }
+}
+
+TEST(State, SpectrumSumsOntoThePartitionAndCohortsStayBounded) {
+  const Law law(full_law());
+  State s = law.initial_state();
+  const auto capacity = s.cohorts.capacity();
+  advance(law, s, shear(0.1), 0.01, 30.0, false);
+  EXPECT_LE(s.cohorts.size(), 2 * law.parameters().bins());
+  advance(law, s, Mat3::Zero(), 0.01, 10.0, true); // ages kept under perturbation
+  EXPECT_LE(s.cohorts.size(), law.parameters().max_cohorts);
+  EXPECT_EQ(s.cohorts.capacity(), capacity); // no reallocation
+  const AgeTotals t = law.totals(s);
+  EXPECT_LT(relative(t.total_S(), law.stress(s)), 1e-13);
+  double n = 0.0;
+  for (const Cohort& c : s.cohorts)
+    n += c.n;
+  EXPECT_NEAR(t.total_n(), n, 1e-12 * n);
+  for (std::size_t i = 0; i + 1 < s.cohorts.size(); ++i)
+    EXPECT_GE(s.cohorts[i].age, s.cohorts[i + 1].age);
+}

@@ -1,0 +1,139 @@
+// law.prm: defaults, round trip, one-line errors; the material-point driver and `point`.
+#include "common/error.hpp"
+#include "common/hdf5.hpp"
+#include "common/stress.hpp"
+#include "coupling/law_prm.hpp"
+#include "coupling/point.hpp"
+#include "law_fixtures.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+using namespace enduring;
+using namespace enduring::law;
+using namespace enduring::law::testing;
+
+namespace {
+
+Parameters parse(const std::string& text) {
+  params::Registry r;
+  declare(r);
+  r.parse_string(text, "law.prm");
+  return read(r);
+}
+
+std::string error_of(const std::string& text) {
+  try {
+    parse(text);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+std::filesystem::path scratch(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() / "enduring_test_coupling";
+  std::filesystem::create_directories(dir);
+  return dir / name;
+}
+
+} // namespace
+
+TEST(LawPrm, DefaultsAreTheExampleLaw) {
+  EXPECT_TRUE(parse("") == Parameters::example());
+  params::Registry r;
+  declare(r);
+  std::ostringstream doc;
+  r.print_defaults(doc);
+  EXPECT_NE(doc.str().find("Eq. 23"), std::string::npos);
+}
+
+TEST(LawPrm, RoundTripKeepsEveryParameter) {
+  Parameters p = full_law(ObjectiveRate::green_naghdi);
+  p.onset_stress(0, 2) = p.onset_stress(2, 0) = 1e-3;
+  p.tension_clamp = false;
+  p.max_cohorts = 80;
+  p.formation_exponent = 0.7;
+  const Parameters back = parse(to_prm(p));
+  EXPECT_TRUE(back == p);
+  EXPECT_TRUE(parse(to_prm(Parameters::example())) == Parameters::example());
+}
+
+TEST(LawPrm, BadEntriesGiveOneLineInputErrors) {
+  const std::string range =
+      error_of("subsection Breakage\n set Long-age Weissenberg number = -1\nend\n");
+  EXPECT_NE(range.find("Long-age Weissenberg number"), std::string::npos) << range;
+  EXPECT_EQ(range.find('\n'), std::string::npos);
+  const std::string count = error_of("subsection Breakage\n set Population rates = 1, 2\nend\n");
+  EXPECT_NE(count.find("'Breakage/Population rates'"), std::string::npos) << count;
+  EXPECT_NE(count.find("7 short bins"), std::string::npos) << count;
+  const std::string cl =
+      error_of("subsection Breakage\n set Perturbation force coefficient = 1\nend\n");
+  EXPECT_NE(cl.find("Perturbation force coefficient"), std::string::npos) << cl;
+  const std::string onset =
+      error_of("subsection Formation\n set Onset stress = 1,0,0,0,0,0\nend\n");
+  EXPECT_NE(onset.find("compressive"), std::string::npos) << onset;
+  const std::string fabric = error_of("subsection Loading\n set Stiffness model = fabric\n"
+                                      " set Fabric nn = 0.5, 0.5, 0.5, 0, 0, 0\n"
+                                      " set Fabric nnnn = 1,1,1,0,0,0,0,0,0,0,0,0,0,0,0\nend\n");
+  EXPECT_NE(fabric.find("Fabric"), std::string::npos) << fabric;
+  EXPECT_NE(
+      error_of("subsection Integration\n set Objective rate = oldroyd\nend\n").find("jaumann"),
+      std::string::npos);
+  EXPECT_NE(
+      error_of("subsection Age partition\n set Long age bins = 16\nend\n").find("Long age bins"),
+      std::string::npos);
+}
+
+TEST(Point, SteadyShearThenStopKeepsTheLongAgeStress) {
+  // Eq. 23 at rest: long-age contacts hardly relax (Fig. 8); only short ages drop (Fig. 9).
+  const Parameters p = Parameters::example();
+  const Schedule s = Schedule::parse("steady(rate=0.1, duration=60); stop(duration=20)");
+  const auto out = run_point(p, s, 0.01);
+  ASSERT_EQ(out.size(), 8001u);
+  EXPECT_DOUBLE_EQ(out.back().time, 80.0);
+  const Mat3 at_stop = out[6000].contact, later = out.back().contact;
+  EXPECT_GT(at_stop(0, 2), 0.0);
+  EXPECT_GT(pressure_of(at_stop), 0.0); // compressive
+  EXPECT_GT(later(0, 2) / at_stop(0, 2), 0.5);
+  EXPECT_LT(later(0, 2) / at_stop(0, 2), 1.0);
+  EXPECT_THROW(run_point(p, Schedule::parse("stop(duration=1)", DrivenQuantity::torque), 0.1),
+               InputError);
+}
+
+TEST(Point, PerturbedRestApproachesTheSpectrumPowerLaw) {
+  // Eq. 28 holds for the whole spectrum only once t - t_s is long against the ages at the stop:
+  // the local log-slope of |sigma_xz| tends to -c_l.
+  Parameters p = Parameters::example();
+  p.shear_rate_min = 0.0;
+  p.c_p = 0.3;
+  p.c_f = 0.1;
+  const Schedule s = Schedule::parse("steady(rate=0.1, duration=60); perturb(amplitude=1, "
+                                     "kick_rate=1, duration=20000)");
+  const auto out = run_point(p, s, 1.0);
+  const std::size_t a = out.size() - 1001, b = out.size() - 1;
+  const double slope = std::log(out[b].contact(0, 2) / out[a].contact(0, 2)) /
+                       std::log((out[b].time - 60.0) / (out[a].time - 60.0));
+  EXPECT_NEAR(slope, -p.c_l(), 0.01 * p.c_l());
+}
+
+TEST(Point, MainWritesTheStressSeriesAndRejectsBadInput) {
+  const auto law = scratch("law.prm"), schedule = scratch("schedule.prm"),
+             output = scratch("point.h5");
+  std::ofstream(law) << to_prm(Parameters::example());
+  std::ofstream(schedule) << "subsection Schedule\n set Segments = steady(rate=0.1, duration=2); "
+                             "stop(duration=1)\nend\nset Time step = 0.01\n";
+  ASSERT_EQ(point_main({law.string(), schedule.string(), "-o", output.string()}), 0);
+  const auto file = h5::File::open_read(output.string());
+  const auto series = read_stress_series(file);
+  EXPECT_EQ(series.size(), 301u);
+  EXPECT_GT(series.back().contact(0, 2), 0.0);
+  const auto bad = scratch("bad.prm");
+  std::ofstream(bad) << "subsection Breakage\n set Minimum shear rate = -1\nend\n";
+  EXPECT_EQ(point_main({bad.string(), schedule.string(), "-o", output.string()}), 2);
+  EXPECT_EQ(point_main({law.string()}), 2);
+}
