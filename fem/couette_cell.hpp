@@ -1,0 +1,124 @@
+// The deal.II Couette cell (issue #6): axisymmetric swirl flow u_theta(r, z, t) in the gap
+// R_i < r < R_o, 0 < z < H, solved on the meridional half-plane with a quadrature-point
+// material (fem/material.hpp). The derivation of the velocity gradient the material sees, the
+// weak form and the torque definitions are in fem/README.md.
+//
+// One time step reads (CouetteCell::step): boundary values for the step, Newton iterations
+// (assemble_system, solve, update), the law evaluated at the converged velocity, torque from
+// the wall stress and from the reaction, commit of the quadrature-point state.
+#pragma once
+
+#include "common/schedule.hpp"
+#include "common/tensor.hpp"
+#include "fem/material.hpp"
+
+#include <mpi.h>
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace enduring::fem {
+
+enum class BottomWall { no_slip, free_slip };
+enum class OuterWall { fixed, co_rotating };
+enum class LinearSolver { cg, gmres };
+
+/// Everything the cell needs, in one consistent unit system (couette_main converts SI input).
+struct CellParameters {
+  double inner_radius = 1.0; ///< R_i
+  double outer_radius = 2.0; ///< R_o
+  double height = 1.0;       ///< H
+  unsigned radial_cells = 8; ///< coarse cells across the gap
+  unsigned axial_cells = 4;  ///< coarse cells over the height
+  /// Width of the outermost over the innermost coarse radial cell (geometric grading, >= 1
+  /// concentrates cells at the inner wall).
+  double radial_grading = 1.0;
+  unsigned global_refinements = 0;
+  unsigned inner_wall_refinements = 0; ///< extra refinements of the cells touching r = R_i
+  unsigned degree = 2;                 ///< FE_Q(p)
+  BottomWall bottom = BottomWall::no_slip;
+  OuterWall outer = OuterWall::fixed;
+  double density = 0.0; ///< rho; 0 is the quasi-static cell
+  double time_step = 0.01;
+  Schedule drive; ///< inner cylinder: angular velocity (Dirichlet) or torque (Neumann)
+  LinearSolver linear_solver = LinearSolver::gmres;
+  double linear_tolerance = 1e-12; ///< relative to the right-hand side
+  double newton_tolerance = 1e-10; ///< on the velocity update, relative to the velocity scale
+  unsigned max_newton_iterations = 25;
+};
+
+/// One converged time step. Torques are those the inner cylinder exerts on the material
+/// (positive for positive angular velocity), for the full circumference.
+struct StepReport {
+  double time = 0.0;
+  double angular_velocity = 0.0; ///< mean over the step (inner wall velocity / R_i)
+  double angle = 0.0;            ///< inner cylinder angle
+  double torque_wall = 0.0;      ///< -2 pi R_i^2 int sigma_rtheta dz from the law at the wall
+  double torque_reaction = 0.0;  ///< 2 pi R_i times the residual summed over the wall dofs
+  unsigned newton_iterations = 0;
+  unsigned linear_iterations = 0;
+};
+
+/// The fields on the line z = const at one radius. Stress components are in the local
+/// cylindrical basis (e_r, e_theta, e_z); the stress is the cell-local L2 projection of the
+/// quadrature-point stress onto polynomials of degree p - 1.
+struct ProfilePoint {
+  double r = 0.0;
+  double velocity = 0.0;   ///< u_theta
+  double shear_rate = 0.0; ///< r d(u_theta/r)/dr
+  double stress_rtheta = 0.0, stress_thetaz = 0.0;
+  double stress_rr = 0.0, stress_thetatheta = 0.0, stress_zz = 0.0;
+};
+
+struct FieldErrors {
+  double velocity_l2 = 0.0;   ///< || u_h - u ||_{L2(r dr dz)}
+  double shear_rate_l2 = 0.0; ///< || gamma_h - gamma ||_{L2(r dr dz)}, gamma = r d(u/r)/dr
+};
+
+class CouetteCell {
+public:
+  /// Builds mesh, dofs and quadrature-point states; collective over comm.
+  CouetteCell(MPI_Comm comm, const CellParameters& p, std::shared_ptr<const Material> material);
+  ~CouetteCell();
+  CouetteCell(const CouetteCell&) = delete;
+  CouetteCell& operator=(const CouetteCell&) = delete;
+
+  /// Advances one time step (the last one is shortened to end on the schedule's end). Throws
+  /// std::runtime_error, with the quadrature-point state reverted, if Newton fails.
+  const StepReport& step();
+  bool finished() const;
+  double time() const;
+  const StepReport& last() const;
+  /// Switches the outer wall (rigid co-rotation with the inner cylinder needs an angular
+  /// velocity schedule).
+  void set_outer_wall(OuterWall w);
+
+  /// Fields at `points` radii r_k = R_i + (k + 1/2)(R_o - R_i)/points on the line z; the same
+  /// result on every rank. Collective.
+  std::vector<ProfilePoint> radial_profile(double z, unsigned points) const;
+  /// L2 errors against an exact velocity u(r, z) and shear rate gamma(r, z). Collective.
+  FieldErrors errors(const std::function<double(double, double)>& velocity,
+                     const std::function<double(double, double)>& shear_rate) const;
+  /// Calls f(r, z, committed stress) at every locally owned quadrature point.
+  void for_each_local_stress(const std::function<void(double, double, const Mat3&)>& f) const;
+  /// Writes directory/basename_NNNN.{vtu,pvtu} and rewrites directory/basename.pvd with all
+  /// fields written so far. Collective; returns the .pvtu name.
+  std::string write_fields(const std::string& directory, const std::string& basename);
+
+  std::uint64_t n_dofs() const;
+  std::uint64_t n_active_cells() const;
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Shear-band width: distance from the inner wall to where |gamma| first falls below
+/// fraction * max |gamma| along the profile (linear interpolation), the gap if it never does.
+double shear_band_width(const std::vector<ProfilePoint>& profile, double fraction,
+                        double inner_radius, double outer_radius);
+
+} // namespace enduring::fem

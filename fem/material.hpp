@@ -1,0 +1,54 @@
+// The quadrature-point material seen by the Couette cell: a law with per-point state, one
+// step over a time increment with the velocity gradient held constant, and the consistent
+// tangent for Newton's method. Plain C++/Eigen, no deal.II, so the same interface wraps the
+// built-in verification material (fem/maxwell.hpp) and the age-spectrum law of coupling/.
+//
+// State protocol: every point state holds a committed state (end of the last converged time
+// step) and a trial state. step() always starts from the committed state and overwrites the
+// trial, so Newton iterations may call it any number of times; commit() accepts the trial
+// when the time step has converged, revert() discards it.
+#pragma once
+
+#include "common/tensor.hpp"
+
+#include <memory>
+#include <string>
+
+namespace enduring::fem {
+
+/// d sigma_ij / d L_kl stored at row 3 i + j, column 3 k + l.
+using Tangent = Eigen::Matrix<double, 9, 9>;
+
+/// Result of one material step: the symmetric stress at the end of the step and its
+/// consistent tangent with respect to the velocity gradient.
+struct MaterialResponse {
+  Mat3 stress = Mat3::Zero();
+  Tangent tangent = Tangent::Zero();
+};
+
+/// Per-point state of a material; created by Material::create_state().
+class MaterialState {
+public:
+  virtual ~MaterialState() = default;
+  virtual void commit() = 0;
+  virtual void revert() = 0;
+  /// The committed stress (symmetric, tension positive, common/stress.hpp convention).
+  virtual Mat3 stress() const = 0;
+};
+
+class Material {
+public:
+  virtual ~Material() = default;
+  virtual std::unique_ptr<MaterialState> create_state() const = 0;
+  /// One step of length dt from the committed state of `state`, with the velocity gradient
+  /// L (L_ij = d v_i / d x_j in the material's local basis) constant over the step;
+  /// `perturbed` switches on the environmental perturbations of a schedule's perturb segment
+  /// (paper Sec. IV, Eqs. 24-25). Writes the trial state and returns its stress and
+  /// d sigma / d L.
+  virtual MaterialResponse step(MaterialState& state, const Mat3& L, double dt,
+                                bool perturbed) const = 0;
+  /// One line naming the law and its parameters (echoed into output files).
+  virtual std::string describe() const = 0;
+};
+
+} // namespace enduring::fem

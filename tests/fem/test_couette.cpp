@@ -1,0 +1,385 @@
+// The Couette cell (fem/couette_cell.hpp) against closed forms with the single-cohort
+// Jaumann-Maxwell material (fem/maxwell.hpp). Most cases use the planar annulus (free-slip
+// bottom, free top: the flow is z-invariant) in the quasi-static limit, where torque balance
+// gives sigma_rtheta = -T / (2 pi r^2 H) exactly and
+//   - at small Weissenberg number the torque obeys dT/dt + T/tau = K G Omega,
+//     K = 4 pi H / (R_i^-2 - R_o^-2) (fem/README.md derives it);
+//   - at any Weissenberg number the steady profile is viscometric:
+//     |sigma_rtheta| = G tau |gamma| / (1 + tau^2 gamma^2), gamma = r d(u/r)/dr, which the test
+//     integrates to the exact profile and torque;
+//   - after the stop T decays as exp(-t/tau).
+// Also: h-convergence at the theoretical rates for p = 1, 2; rigid co-rotation of both
+// cylinders leaves a stressed state unchanged; 1 and 2 MPI ranks give the same torque history.
+#include "fem/couette_cell.hpp"
+#include "fem/maxwell.hpp"
+
+#include "common/units.hpp"
+
+#include <deal.II/base/convergence_table.h>
+#include <deal.II/base/mpi.h>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <iostream>
+
+using namespace enduring;
+using namespace enduring::fem;
+using enduring::units::pi;
+
+namespace {
+
+bool root() {
+  return dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD) == 0;
+}
+
+constexpr double G = 1.0, tau = 1.0;
+
+std::shared_ptr<const Material> maxwell(double relaxation_time = tau) {
+  MaxwellParameters m;
+  m.shear_modulus = G;
+  m.relaxation_time = relaxation_time;
+  return std::make_shared<JaumannMaxwell>(m);
+}
+
+// The planar annulus R_i = 1, R_o = 2, H = 0.25, quasi-static, Q2 on 16 x 1 cells.
+CellParameters annulus(const std::string& schedule, double dt) {
+  CellParameters p;
+  p.inner_radius = 1.0;
+  p.outer_radius = 2.0;
+  p.height = 0.25;
+  p.radial_cells = 16;
+  p.axial_cells = 1;
+  p.degree = 2;
+  p.bottom = BottomWall::free_slip;
+  p.time_step = dt;
+  p.drive = Schedule::parse(schedule, DrivenQuantity::angular_velocity);
+  return p;
+}
+
+double torque_constant(const CellParameters& p) { // K
+  return 4.0 * pi * p.height /
+         (1.0 / (p.inner_radius * p.inner_radius) - 1.0 / (p.outer_radius * p.outer_radius));
+}
+
+std::vector<StepReport> run(CouetteCell& cell) {
+  std::vector<StepReport> out;
+  while (!cell.finished())
+    out.push_back(cell.step());
+  return out;
+}
+
+// Composite 8-point Gauss-Legendre quadrature of f over [a, b].
+template <typename F> double integrate(F&& f, double a, double b, int pieces = 64) {
+  static const double x[4] = {0.1834346424956498, 0.5255324099163290, 0.7966664774136267,
+                              0.9602898564975363};
+  static const double w[4] = {0.3626837833783620, 0.3137066458778873, 0.2223810344533745,
+                              0.1012285362903763};
+  double sum = 0.0;
+  const double h = (b - a) / pieces;
+  for (int k = 0; k < pieces; ++k) {
+    const double c = a + (k + 0.5) * h;
+    for (int i = 0; i < 4; ++i)
+      sum += 0.5 * h * w[i] * (f(c - 0.5 * h * x[i]) + f(c + 0.5 * h * x[i]));
+  }
+  return sum;
+}
+
+// The exact steady viscometric Couette flow of the corotational Maxwell fluid in the planar
+// annulus: torque balance |sigma_rtheta| = T / (2 pi r^2 H) and the small-rate branch of
+// G x / (1 + x^2) = |sigma_rtheta|, x = tau |gamma|; Omega = int |gamma| / r dr fixes T.
+struct Viscometric {
+  double Ri, Ro, H, torque = 0.0;
+  double x_of(double r) const {
+    const double s = torque / (2 * pi * r * r * H);
+    return s == 0.0 ? 0.0 : (G - std::sqrt(G * G - 4 * s * s)) / (2 * s);
+  }
+  double gamma(double r) const { return -x_of(r) / tau; }
+  double omega() const {
+    return integrate([&](double r) { return x_of(r) / (tau * r); }, Ri, Ro);
+  }
+  double velocity(double r) const {
+    return r * integrate([&](double s) { return x_of(s) / (tau * s); }, r, Ro);
+  }
+  Viscometric(double ri, double ro, double h, double Omega) : Ri(ri), Ro(ro), H(h) {
+    double lo = 0.0, hi = pi * Ri * Ri * H * G; // |sigma| <= G/2 on the small-rate branch
+    for (int i = 0; i < 200 && hi - lo > 1e-15 * hi; ++i) {
+      torque = 0.5 * (lo + hi);
+      (omega() < Omega ? lo : hi) = torque;
+    }
+  }
+};
+
+} // namespace
+
+TEST(Couette, LinearTorqueLawStartupAndStop) {
+  // Omega = 1e-3: Wi = tau |gamma(R_i)| = 2.7e-3. With a piecewise-constant Omega the discrete
+  // torque law is exact at the step ends, so only the space and O(Wi^2) errors remain.
+  const double omega = 1e-3, t_s = 3.0;
+  const CellParameters p = annulus("steady(rate=1e-3, duration=3); stop(duration=2)", 0.01);
+  CouetteCell cell(MPI_COMM_WORLD, p, maxwell());
+  const auto history = run(cell);
+  const double K = torque_constant(p), T_inf = K * G * tau * omega;
+  double reaction = 0.0, wall = 0.0, decay = 0.0;
+  for (std::size_t n = 0; n < history.size(); ++n) {
+    const auto& h = history[n];
+    const double exact = h.time <= t_s + 1e-12
+                             ? T_inf * (1 - std::exp(-h.time / tau))
+                             : T_inf * (1 - std::exp(-t_s / tau)) * std::exp(-(h.time - t_s) / tau);
+    reaction = std::max(reaction, std::abs(h.torque_reaction - exact) / T_inf);
+    wall = std::max(wall, std::abs(h.torque_wall - exact) / T_inf);
+    if (h.time > t_s + 1e-12)
+      decay = std::max(decay, std::abs(h.torque_reaction / history[n - 1].torque_reaction -
+                                       std::exp(-p.time_step / tau)));
+  }
+  if (root())
+    std::cout << "linear torque law: max |T - T_exact| / T_inf: reaction " << reaction << ", wall "
+              << wall << "; decay ratio error " << decay << "\n";
+  EXPECT_LT(reaction, 1e-4);
+  EXPECT_LT(wall, 1e-3);
+  EXPECT_LT(decay, 1e-10);
+}
+
+TEST(Couette, OscillatoryTorqueAmplitudeAndPhaseLag) {
+  // Omega = Omega_0 sin(w t) with w tau = 1: the torque settles to
+  // K G tau Omega_0 / sqrt(1 + (w tau)^2) sin(w t - delta), tan delta = w tau. The start-up
+  // transient has decayed to e^{-4 pi} = 3.5e-6 by the last of three periods, which is fitted.
+  const double omega0 = 1e-3, w = 1.0 / tau, period = 2 * pi / w;
+  const int per_period = 400;
+  const CellParameters p =
+      annulus("oscillate(amplitude=1e-3, period=" + std::to_string(period) + ", cycles=3)",
+              period / per_period);
+  CouetteCell cell(MPI_COMM_WORLD, p, maxwell());
+  const auto history = run(cell);
+  // Least-squares fit T = A sin(w t) + B cos(w t) over the last period.
+  double ss = 0, sc = 0, cc = 0, ts = 0, tc = 0;
+  for (std::size_t n = history.size() - per_period; n < history.size(); ++n) {
+    const double s = std::sin(w * history[n].time), c = std::cos(w * history[n].time);
+    const double T = history[n].torque_reaction;
+    ss += s * s;
+    sc += s * c;
+    cc += c * c;
+    ts += T * s;
+    tc += T * c;
+  }
+  const double det = ss * cc - sc * sc;
+  const double A = (ts * cc - tc * sc) / det, B = (tc * ss - ts * sc) / det;
+  const double amplitude = std::hypot(A, B), lag = std::atan2(-B, A);
+  const double K = torque_constant(p);
+  const double amplitude_exact = K * G * tau * omega0 / std::sqrt(1 + w * w * tau * tau);
+  const double lag_exact = std::atan(w * tau);
+  if (root())
+    std::cout << "oscillation: amplitude relative error " << amplitude / amplitude_exact - 1
+              << ", phase lag error " << lag - lag_exact << " rad\n";
+  EXPECT_LT(std::abs(amplitude / amplitude_exact - 1), 1e-4);
+  EXPECT_LT(std::abs(lag - lag_exact), 1e-4);
+}
+
+TEST(Couette, SteadyViscometricProfileAndStopAtWi03) {
+  const double omega = 0.11; // Wi = tau |gamma(R_i)| = 0.30
+  const double t_s = 25.0;
+  CellParameters p = annulus("steady(rate=0.11, duration=25); stop(duration=1)", 0.05);
+  CouetteCell cell(MPI_COMM_WORLD, p, maxwell());
+  std::vector<StepReport> history;
+  while (cell.time() < t_s - 1e-12)
+    history.push_back(cell.step());
+  const Viscometric exact(p.inner_radius, p.outer_radius, p.height, omega);
+  const double T = history.back().torque_reaction;
+  const auto profile = cell.radial_profile(0.5 * p.height, 50);
+  double du = 0.0, dg = 0.0, ds = 0.0;
+  for (const auto& pt : profile) {
+    du = std::max(du, std::abs(pt.velocity - exact.velocity(pt.r)) / (omega * p.inner_radius));
+    dg = std::max(dg, std::abs(pt.shear_rate - exact.gamma(pt.r)) / std::abs(exact.gamma(1.0)));
+    ds =
+        std::max(ds, std::abs(pt.stress_rtheta + exact.torque / (2 * pi * pt.r * pt.r * p.height)) /
+                         (exact.torque / (2 * pi * p.height)));
+  }
+  const double wi = tau * std::abs(exact.gamma(p.inner_radius));
+  if (root())
+    std::cout << "viscometric Wi " << wi << ": torque relative error (reaction) "
+              << T / exact.torque - 1 << ", (wall) "
+              << history.back().torque_wall / exact.torque - 1 << "; max profile errors: u " << du
+              << ", gamma " << dg << ", sigma_rtheta " << ds << "\n";
+  EXPECT_GT(wi, 0.29);
+  EXPECT_LT(std::abs(T / exact.torque - 1), 1e-4);
+  EXPECT_LT(du, 1e-4);
+  EXPECT_LT(dg, 1e-3);
+  EXPECT_LT(ds, 1e-3);
+  // After the stop the quasi-static cell is at rest and T decays as exp(-t/tau) exactly.
+  double decay = 0.0, previous = T;
+  while (!cell.finished()) {
+    const double Tn = cell.step().torque_reaction;
+    decay = std::max(decay, std::abs(Tn / previous - std::exp(-p.time_step / tau)));
+    previous = Tn;
+  }
+  EXPECT_LT(decay, 1e-10);
+}
+
+TEST(Couette, HConvergenceAtTheoreticalRates) {
+  // Linear regime (Omega = 1e-4): the velocity is the Newtonian Couette profile
+  // u = Omega R_i^2 (R_o^2 - r^2) / (r (R_o^2 - R_i^2)) at every step. Rates: p + 1 for the
+  // velocity in L2, p for the shear rate in L2.
+  const double omega = 1e-4, Ri = 1.0, Ro = 2.0;
+  const double B = omega * Ri * Ri * Ro * Ro / (Ro * Ro - Ri * Ri), A = -B / (Ro * Ro);
+  const auto u = [&](double r, double) { return A * r + B / r; };
+  const auto g = [&](double r, double) { return -2 * B / (r * r); };
+  for (unsigned degree : {1u, 2u}) {
+    dealii::ConvergenceTable table;
+    std::vector<double> eu, eg;
+    for (unsigned cells : {4u, 8u, 16u, 32u}) {
+      CellParameters p = annulus("steady(rate=1e-4, duration=0.3)", 0.1);
+      p.degree = degree;
+      p.radial_cells = cells;
+      CouetteCell cell(MPI_COMM_WORLD, p, maxwell());
+      run(cell);
+      const FieldErrors e = cell.errors(u, g);
+      const double T_exact = torque_constant(p) * G * tau * omega * (1 - std::exp(-0.3 / tau));
+      eu.push_back(e.velocity_l2 / (omega * Ri));
+      eg.push_back(e.shear_rate_l2 / omega);
+      table.add_value("cells", cells);
+      table.add_value("u_L2", eu.back());
+      table.add_value("gamma_L2", eg.back());
+      table.add_value("T_reaction", std::abs(cell.last().torque_reaction / T_exact - 1));
+      table.add_value("T_wall", std::abs(cell.last().torque_wall / T_exact - 1));
+    }
+    for (const char* c : {"u_L2", "gamma_L2", "T_reaction", "T_wall"}) {
+      table.set_scientific(c, true);
+      table.evaluate_convergence_rates(c, dealii::ConvergenceTable::reduction_rate_log2);
+    }
+    if (root()) {
+      std::cout << "h-convergence, p = " << degree << "\n";
+      table.write_text(std::cout);
+    }
+    EXPECT_NEAR(std::log2(eu[2] / eu[3]), degree + 1.0, 0.1) << "p = " << degree;
+    EXPECT_NEAR(std::log2(eg[2] / eg[3]), degree, 0.1) << "p = " << degree;
+  }
+}
+
+TEST(Couette, RigidCorotationKeepsStressInBasisComponents) {
+  // Shear to build stress, then turn both cylinders together with an oscillating Omega: the
+  // material rotates rigidly, L_eff = 0, so the basis components of the stress only relax,
+  // sigma(t) = exp(-(t - t_s)/tau) sigma(t_s) at every quadrature point: no new stress, and
+  // none lost to a spurious spin. The reaction torque follows the same factor.
+  const double slow = 5.0, t_s = 2.0;
+  CellParameters p =
+      annulus("steady(rate=0.1, duration=2); oscillate(amplitude=0.5, period=1, cycles=2)", 0.05);
+  p.axial_cells = 2;
+  CouetteCell cell(MPI_COMM_WORLD, p, maxwell(slow));
+  while (cell.time() < t_s - 1e-12)
+    cell.step();
+  const double T_s = cell.last().torque_reaction;
+  std::vector<Mat3> before;
+  double scale = 0.0;
+  cell.for_each_local_stress([&](double, double, const Mat3& s) {
+    before.push_back(s);
+    scale = std::max(scale, s.norm());
+  });
+  cell.set_outer_wall(OuterWall::co_rotating);
+  double worst = 0.0, torque = 0.0, spin = 0.0;
+  while (!cell.finished()) {
+    const StepReport& h = cell.step();
+    const double a = std::exp(-(h.time - t_s) / slow);
+    std::size_t q = 0;
+    cell.for_each_local_stress([&](double, double, const Mat3& s) {
+      worst = std::max(worst, (s - a * before[q++]).norm());
+    });
+    torque = std::max(torque, std::abs(h.torque_reaction - a * T_s) / T_s);
+    for (const auto& pt : cell.radial_profile(0.5 * p.height, 7))
+      spin = std::max(spin, std::abs(pt.velocity / pt.r - h.angular_velocity) / 0.5);
+  }
+  worst = dealii::Utilities::MPI::max(worst, MPI_COMM_WORLD);
+  if (root())
+    std::cout << "rigid co-rotation: max |sigma - a sigma_s| / max|sigma_s| " << worst / scale
+              << ", torque " << torque << ", |u/r - Omega| / Omega_0 " << spin << "\n";
+  EXPECT_GT(scale, 0.05);
+  EXPECT_LT(worst / scale, 1e-12);
+  EXPECT_LT(torque, 1e-10);
+  EXPECT_LT(spin, 1e-12);
+}
+
+TEST(Couette, TorqueDrivenCreepMatchesDiscreteTorqueLaw) {
+  // A constant torque T_0 (uniform wall traction; quasi-static, small rate): the first step
+  // carries the elastic jump, then Omega = T_0 / (K G tau). The discrete law
+  // T_{n+1} = a T_n + K G tau (1 - a) Omega_n, a = exp(-dt/tau) gives the angle exactly.
+  CellParameters p = annulus("steady(rate=1e-3, duration=1)", 0.1);
+  p.drive = Schedule::parse("steady(rate=1e-3, duration=1)", DrivenQuantity::torque);
+  CouetteCell cell(MPI_COMM_WORLD, p, maxwell());
+  const auto history = run(cell);
+  const double K = torque_constant(p), T0 = 1e-3, dt = p.time_step;
+  const double a = std::exp(-dt / tau);
+  double angle = 0.0, worst_angle = 0.0, worst_torque = 0.0;
+  for (std::size_t n = 0; n < history.size(); ++n) {
+    angle += n == 0 ? T0 / (K * G * tau * (1 - a)) * dt : T0 / (K * G * tau) * dt;
+    worst_angle = std::max(worst_angle, std::abs(history[n].angle / angle - 1));
+    worst_torque = std::max(worst_torque, std::abs(history[n].torque_reaction / T0 - 1));
+  }
+  if (root())
+    std::cout << "torque-driven: angle relative error " << worst_angle << ", reaction/applied - 1 "
+              << worst_torque << "\n";
+  EXPECT_LT(worst_angle, 1e-6);
+  EXPECT_LT(worst_torque, 1e-9);
+}
+
+TEST(Couette, SameTorqueHistoryOnOneAndAllRanks) {
+  // A cell with every feature on (no-slip bottom, inertia, graded mesh with a refined inner
+  // wall, Wi ~ 0.3, start, stop; then a torque-driven run) on MPI_COMM_WORLD and on one rank
+  // (MPI_COMM_SELF) must give the same torque history to solver tolerance.
+  CellParameters p;
+  p.radial_cells = 6;
+  p.axial_cells = 3;
+  p.radial_grading = 2.0;
+  p.inner_wall_refinements = 1;
+  p.density = 0.5;
+  p.time_step = 0.05;
+  for (auto quantity : {DrivenQuantity::angular_velocity, DrivenQuantity::torque}) {
+    p.drive = Schedule::parse("steady(rate=0.1, duration=1); stop(duration=0.5)", quantity);
+    CouetteCell world(MPI_COMM_WORLD, p, maxwell());
+    CouetteCell self(MPI_COMM_SELF, p, maxwell());
+    const auto hw = run(world), hs = run(self);
+    ASSERT_EQ(hw.size(), hs.size());
+    const auto pw = world.radial_profile(0.3, 40), ps = self.radial_profile(0.3, 40);
+    double profile = 0.0;
+    for (std::size_t k = 0; k < pw.size(); ++k)
+      profile = std::max({profile, std::abs(pw[k].velocity - ps[k].velocity),
+                          std::abs(pw[k].shear_rate - ps[k].shear_rate),
+                          std::abs(pw[k].stress_rtheta - ps[k].stress_rtheta),
+                          std::abs(pw[k].stress_thetaz - ps[k].stress_thetaz)});
+    EXPECT_LT(profile, 1e-10);
+    double scale = 0.0, diff = 0.0;
+    for (std::size_t n = 0; n < hw.size(); ++n) {
+      scale = std::max(scale, std::abs(hs[n].torque_reaction));
+      diff = std::max({diff, std::abs(hw[n].torque_reaction - hs[n].torque_reaction),
+                       std::abs(hw[n].torque_wall - hs[n].torque_wall),
+                       std::abs(hw[n].angle - hs[n].angle)});
+    }
+    if (root())
+      std::cout << dealii::Utilities::MPI::n_mpi_processes(MPI_COMM_WORLD) << " ranks vs 1 ("
+                << to_string(quantity) << ", " << world.n_dofs() << " dofs): max difference "
+                << diff << " (torque scale " << scale << ")\n";
+    EXPECT_LT(diff, 1e-9 * scale);
+  }
+}
+
+TEST(Couette, ShearBandWidth) {
+  // |gamma| = e^{-(r - R_i)/w} sampled from r_0 = 1.0025 falls to 10 % of its maximum (at r_0)
+  // at r_0 + w ln 10.
+  std::vector<ProfilePoint> profile(200);
+  for (std::size_t k = 0; k < profile.size(); ++k) {
+    profile[k].r = 1.0 + (k + 0.5) / 200.0;
+    profile[k].shear_rate = -std::exp(-(profile[k].r - 1.0) / 0.1);
+  }
+  EXPECT_NEAR(shear_band_width(profile, 0.1, 1.0, 2.0), 0.0025 + 0.1 * std::log(10.0), 1e-5);
+  for (auto& pt : profile)
+    pt.shear_rate = 1.0; // no band: the whole gap
+  EXPECT_EQ(shear_band_width(profile, 0.1, 1.0, 2.0), 1.0);
+}
+
+int main(int argc, char** argv) {
+  dealii::Utilities::MPI::MPI_InitFinalize mpi(argc, argv, 1);
+  ::testing::InitGoogleTest(&argc, argv);
+  if (!root()) {
+    auto& listeners = ::testing::UnitTest::GetInstance()->listeners();
+    delete listeners.Release(listeners.default_result_printer());
+  }
+  return RUN_ALL_TESTS();
+}
