@@ -113,7 +113,8 @@ endif()
 # Open MPI refuses to run as root and to oversubscribe by default: both are allowed here, in
 # one place, for every MPI test (CI runs as root on 2 cores).
 set(ENDURING_MPIEXEC ${MPIEXEC_EXECUTABLE} --allow-run-as-root --oversubscribe)
-set(ENDURING_MPI_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1;OMPI_MCA_btl_vader_single_copy_mechanism=none")
+# Ranks yield when idle so that oversubscribed or busy cores do not spin.
+set(ENDURING_MPI_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1;OMPI_MCA_btl_vader_single_copy_mechanism=none;OMPI_MCA_mpi_yield_when_idle=1")
 
 # enduring_add_test(NAME target [MPI n] [LABELS a b] [ARGS ...])
 function(enduring_add_test name target)
@@ -135,6 +136,7 @@ enable_testing()
 
 add_subdirectory(common)
 add_subdirectory(dem)
+add_subdirectory(dem/run)
 add_subdirectory(coupling)
 add_subdirectory(fem)
 add_subdirectory(validation)

@@ -4,6 +4,7 @@ add_subdirectory(common)
 add_subdirectory(dem)
 add_subdirectory(coupling)
 add_subdirectory(fem)
+add_subdirectory(dem_run)
 
 if(ENDURING_CLANG_FORMAT)
   add_test(NAME format COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_format.sh ${PROJECT_SOURCE_DIR}
@@ -12,3 +13,4 @@ if(ENDURING_CLANG_FORMAT)
 else()
   message(FATAL_ERROR "clang-format not found: apt-get install clang-format")
 endif()
+add_subdirectory(stats)

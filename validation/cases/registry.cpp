@@ -1,13 +1,14 @@
 // The validation suite, in order (issue #7). A case without a driver yet is listed with what
 // it needs, and `enduring validate` reports it as skipped, saying why.
 #include "validation/case.hpp"
+#include "validation/cases/drivers.hpp"
 
 namespace enduring::validation {
 
 const std::vector<CaseSpec>& registry() {
   static const std::vector<CaseSpec> list = {
       {"01_binary_collision", "binary collision time and restitution, linear and Hertz",
-       "Sec. III, Eq. 8, Fig. 1 caption", 5, 5, nullptr, "the dem/ engine (issue #3)"},
+       "Sec. III, Eq. 8, Fig. 1 caption", 10, 10, run_binary_collision, ""},
       {"02_age_spectra", "steady-shear age spectra: short-age plateau, exponential tail",
        "Figs. 1-2, Eq. 6", 0, 0, nullptr, "dem/ age statistics (issue #4)"},
       {"03_direction_maps", "contact direction maps of four age groups", "Figs. 3-6, Eq. 9", 0, 0,
@@ -18,8 +19,8 @@ const std::vector<CaseSpec>& registry() {
        0, nullptr, "dem/ age statistics (issue #4)"},
       {"06_relaxation_time", "tau_g gamma_dot = c_s across shear rates", "Eq. 23", 0, 0, nullptr,
        "dem/ age statistics (issue #4)"},
-      {"07_shear_stop", "fast stress drop then plateau after the shear stops", "Figs. 8-9", 0, 0,
-       nullptr, "the dem/ engine and run driver (issue #3)"},
+      {"07_shear_stop", "fast stress drop then plateau after the shear stops", "Figs. 8-9", 120,
+       3600, run_shear_stop, ""},
       {"08_oscillatory_shear", "oscillatory shear: linear at T = 1e-3, loops at T = 1e-2",
        "Figs. 10-11", 0, 0, nullptr, "the dem/ engine and run driver (issue #3)"},
       {"09_law_vs_dem", "the calibrated law predicts the stop and the oscillation", "Eqs. 12-25", 0,

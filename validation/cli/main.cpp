@@ -1,9 +1,15 @@
 // enduring: one program, one subcommand per arrow of the data flow (docs/index.md).
 #include "validation/cli/commands.hpp"
 
+#include "bench/dem_bench.hpp"
 #include "common/error.hpp"
 #include "common/version.hpp"
+#include "coupling/point.hpp"
+#include "dem/run/dem_main.hpp"
+#include "dem/stats/spectra_main.hpp"
+#include "fem/couette_main.hpp"
 
+#include <cstdlib>
 #include <exception>
 #include <iostream>
 
@@ -16,27 +22,53 @@ bool wants_help(const Args& args) {
   return false;
 }
 
+int run_bench(const Args& args) {
+  if (args.empty())
+    throw InputError("bench", "", "one of dem, law (see enduring bench --help)");
+  const Args rest(args.begin() + 1, args.end());
+  if (args[0] == "dem")
+    return bench::bench_dem_main(rest);
+  if (args[0] == "law") {
+    std::string cmd = std::string(ENDURING_BINARY_DIR) + "/bench/law_bench";
+    for (const auto& a : rest)
+      cmd += " '" + a + "'";
+    return std::system(cmd.c_str()) == 0 ? exit_ok : exit_failure;
+  }
+  if (args[0] == "fem")
+    throw InputError("bench", "fem",
+                     "not built yet (the FEM benchmark of issue #6); one of dem, law");
+  throw InputError("bench", args[0], "one of dem, law");
+}
+
 const std::vector<Command>& commands() {
   static const std::vector<Command> list = {
       {"dem", "run a DEM simulation: case.prm -> run.h5",
        "usage: enduring dem CASE.prm [--print-parameters] [-o RUN.h5]\n"
        "Runs the discrete-element simulation of a sheared granular box described by CASE.prm\n"
-       "and writes the stress time series, contact rates and age statistics to RUN.h5.\n",
-       nullptr, "the DEM engine (dem/, issue #3)"},
+       "and writes the stress time series, contact rates and age statistics to RUN.h5.\n"
+       "  --print-parameters  print every entry of CASE.prm with its default and range\n"
+       "  -o RUN.h5           output file (overrides Output/File)\n"
+       "  --quiet             no progress line and no summary\n",
+       dem::dem_main, nullptr},
       {"spectra", "summarise the contact-age statistics of a run file",
        "usage: enduring spectra RUN.h5 [--csv DATASET]\n"
        "Prints tau_g and c_s with intervals, where the short-age plateau ends, and the stress\n"
        "carried by old contacts; --csv exports one dataset.\n",
-       nullptr, "the contact-age statistics (dem/, issue #4)"},
+       dem::stats::spectra_main, nullptr},
       {"fit", "calibrate the age-spectrum law from run files: run.h5... -> law.prm",
        "usage: enduring fit RUN.h5 [RUN.h5 ...] -o LAW.prm\n", nullptr,
        "the law's calibration (coupling/, issue #5)"},
       {"point", "drive the law at a material point: law.prm + schedule -> point.h5",
-       "usage: enduring point LAW.prm SCHEDULE.prm [-o POINT.h5]\n", nullptr,
-       "the material-point driver (coupling/, issue #5)"},
+       "usage: enduring point LAW.prm SCHEDULE.prm [-o POINT.h5]\n"
+       "Runs the age-spectrum law in simple shear under the schedule of SCHEDULE.prm (subsection\n"
+       "Schedule and `set Time step`) and writes the /stress series of a run file.\n",
+       law::point_main, nullptr},
       {"couette", "run the deal.II Couette cell: cell.prm + law.prm -> couette.h5 + VTU",
-       "usage: enduring couette CELL.prm --law LAW.prm\n", nullptr,
-       "the Couette cell (fem/, issue #6)"},
+       "usage: enduring couette CELL.prm (--law LAW.prm | --material maxwell) [-o OUT.h5]\n"
+       "       [--print-parameters]   (mpirun -n N enduring couette ... for N ranks)\n"
+       "Runs the axisymmetric Couette cell with the law at every quadrature point; writes the\n"
+       "torque history, radial profiles, CSV and VTU/PVTU fields with a .pvd record.\n",
+       fem::couette_main, nullptr},
       {"validate", "run the validation suite and write build/report/",
        "usage: enduring validate [--tier quick|paper] [--cases NAME...] [--jobs N] [--estimate]\n"
        "Runs the validation cases in validation/cases/ and writes build/report/index.html and\n"
@@ -47,8 +79,13 @@ const std::vector<Command>& commands() {
        "Regenerates build/report/index.html from build/report/results.json and the stored case\n"
        "outputs in build/validation/, without rerunning anything.\n",
        run_report, nullptr},
-      {"bench", "run the benchmarks (DEM against LAMMPS, the law, the FEM)",
-       "usage: enduring bench [dem|law|fem]\n", nullptr, "the benchmarks (bench/, issues #3-#6)"},
+      {"bench", "run the benchmarks (DEM against LAMMPS, the law)",
+       "usage: enduring bench dem [--windows N] [--steps N] [--strain S]\n"
+       "       enduring bench law [Google Benchmark options]\n"
+       "dem: the dense-shear case of issue #3 against Debian's LAMMPS in the same invocation\n"
+       "(ENDURING_LAMMPS overrides the lmp command); law: one law update (issue #5).\n"
+       "The FEM benchmark (issue #6) is not built yet. Figures go to docs/performance.md.\n",
+       run_bench, nullptr},
   };
   return list;
 }

@@ -1,0 +1,261 @@
+#include "dem/run/dem_main.hpp"
+
+#include "common/error.hpp"
+#include "dem/prepare.hpp"
+#include "dem/run/ensemble.hpp"
+#include "dem/run/run_file.hpp"
+#include "dem/run/run_parameters.hpp"
+#include "dem/run/vtu.hpp"
+#include "dem/simulation.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <mpi.h>
+#include <unistd.h>
+
+namespace enduring::dem {
+
+namespace {
+
+volatile std::sig_atomic_t stop_signal = 0;
+extern "C" void on_signal(int sig) {
+  stop_signal = sig;
+}
+
+std::string format_seconds(double s) {
+  char buf[32];
+  if (s < 120)
+    std::snprintf(buf, sizeof buf, "%.0fs", s);
+  else if (s < 7200)
+    std::snprintf(buf, sizeof buf, "%.0fm%02.0fs", std::floor(s / 60), std::fmod(s, 60));
+  else
+    std::snprintf(buf, sizeof buf, "%.1fh", s / 3600);
+  return buf;
+}
+
+System prepare(const PreparationSpec& p) {
+  const double mass = sphere_mass(p);
+  System s = p.method == "fcc"
+                 ? fcc_lattice(int(std::lround(std::cbrt(double(p.particles) / 4.0))),
+                               p.volume_fraction, p.radius, mass)
+                 : random_placement(p.particles, p.volume_fraction, p.seed, p.radius, mass);
+  assign_random_velocities(s, p.velocity, p.seed + 1);
+  return s;
+}
+
+/// Initializes MPI if nobody has (a plain run is a one-rank world) and finalizes what it began.
+struct MpiSession {
+  bool owner = false;
+  int rank = 0, size = 1;
+  MpiSession() {
+    int initialized = 0;
+    MPI_Initialized(&initialized);
+    if (!initialized) {
+      MPI_Init(nullptr, nullptr);
+      owner = true;
+    }
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+    MPI_Comm_size(MPI_COMM_WORLD, &size);
+  }
+  ~MpiSession() {
+    if (owner)
+      MPI_Finalize();
+  }
+};
+
+double end_time_of(const RunSpec& s) {
+  return s.config.shear.end_time();
+}
+
+} // namespace
+
+int dem_main(const std::vector<std::string>& args) {
+  params::Registry registry;
+  declare_run_parameters(registry);
+  std::string case_file, output;
+  bool quiet = false;
+  if (!args.empty() && args[0] == "--merge") {
+    if (args.size() < 3)
+      throw InputError("--merge", "", "enduring dem --merge OUT.h5 REPLICA.h5 [REPLICA.h5 ...]");
+    merge_replicas(std::vector<std::string>(args.begin() + 2, args.end()), args[1]);
+    std::cout << "enduring dem: merged " << args.size() - 2 << " replicas into " << args[1] << "\n";
+    return 0;
+  }
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    if (args[i] == "--print-parameters") {
+      registry.print_defaults(std::cout);
+      return 0;
+    } else if (args[i] == "-o" && i + 1 < args.size()) {
+      output = args[++i];
+    } else if (args[i] == "--quiet") {
+      quiet = true;
+    } else if (!args[i].empty() && args[i][0] == '-') {
+      throw InputError("argument", args[i],
+                       "one of CASE.prm, -o RUN.h5, --quiet, --print-parameters");
+    } else if (case_file.empty()) {
+      case_file = args[i];
+    } else {
+      throw InputError("argument", args[i], "only one case file");
+    }
+  }
+  if (case_file.empty())
+    throw InputError("case file", "", "usage: enduring dem CASE.prm [-o RUN.h5]");
+  registry.parse_file(case_file);
+  RunSpec spec = read_run_parameters(registry);
+  if (!output.empty())
+    spec.output.file = output;
+  const std::filesystem::path out = spec.output.file;
+  if (!out.parent_path().empty() && !std::filesystem::is_directory(out.parent_path()))
+    throw InputError("Output/File", spec.output.file, "its directory must exist");
+
+  // All input is good: from here on, work. Under MPI each rank runs one replica with its own
+  // seed and file; rank 0 merges them when all are done.
+  const MpiSession mpi;
+  const std::string merged_file = spec.output.file;
+  if (mpi.size > 1) {
+    spec.preparation.seed += 1000003ull * std::uint64_t(mpi.rank);
+    spec.output.file = replica_file(merged_file, mpi.rank);
+    quiet = quiet || mpi.rank != 0;
+  }
+  System system = prepare(spec.preparation);
+  Simulation sim(spec.config, std::move(system));
+  RunFileWriter writer(spec.output.file, spec.resolved, sim);
+  // The contact-age statistics observe every contact event and sample all contacts at their
+  // own interval over their window (dem/stats/).
+  std::unique_ptr<stats::AgeStatistics> statistics;
+  const auto& st = spec.statistics_settings;
+  if (spec.statistics) {
+    statistics = std::make_unique<stats::AgeStatistics>(st);
+    statistics->initialise(sim.system().box.volume(), sim.system().size(),
+                           spec.config.shear.value(std::min(st.window_start, end_time_of(spec))));
+    sim.add_observer(*statistics);
+  }
+
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  const bool progress = !quiet && isatty(STDERR_FILENO);
+  const double end = spec.config.shear.end_time();
+  const double interval = spec.output.sample_interval;
+  std::size_t next_snapshot = 0;
+  std::vector<std::pair<double, std::string>> vtus;
+  const std::string stem = out.stem().string();
+  auto take_snapshot = [&]() {
+    writer.snapshot(sim);
+    if (spec.output.vtu) {
+      char name[64];
+      std::snprintf(name, sizeof name, "_%04zu.vtu", vtus.size());
+      const std::filesystem::path vtu = out.parent_path() / (stem + name);
+      write_vtu(vtu.string(), sim);
+      vtus.emplace_back(sim.time(), vtu.filename().string());
+      write_pvd((out.parent_path() / (stem + ".pvd")).string(), vtus);
+    }
+  };
+
+  const auto wall0 = std::chrono::steady_clock::now();
+  auto last_flush = wall0;
+  writer.sample(sim);
+  while (next_snapshot < spec.output.snapshot_times.size() &&
+         spec.output.snapshot_times[next_snapshot] <= 0.0) {
+    take_snapshot();
+    ++next_snapshot;
+  }
+  const std::vector<double>& snaps = spec.output.snapshot_times;
+  // Targets in time order: samples at k x interval (and at the end), snapshots where asked,
+  // contact samples of the statistics over their window.
+  std::uint64_t k_stats = 0;
+  auto next_stats = [&]() {
+    if (!statistics || statistics->finished())
+      return double(INFINITY);
+    const double t = st.window_start + double(k_stats) * st.interval;
+    return t <= st.window_end + 0.5 * st.interval ? std::min(t, end) : double(INFINITY);
+  };
+  if (statistics && next_stats() <= 0.0) {
+    statistics->evaluate(sim);
+    ++k_stats;
+  }
+  for (std::uint64_t k = 1;;) {
+    const double t_sample = std::min(end, double(k) * interval);
+    const double t_snap = next_snapshot < snaps.size() ? snaps[next_snapshot] : INFINITY;
+    const double t_stats = next_stats();
+    const double target = std::min({t_sample, t_snap, t_stats});
+    sim.advance_to(target);
+    if (target == t_stats) {
+      statistics->evaluate(sim);
+      ++k_stats;
+      if (sim.time() >= st.window_end - 0.5 * spec.config.dt && !statistics->finished())
+        statistics->finish(sim);
+    }
+    if (target == t_snap) {
+      take_snapshot();
+      ++next_snapshot;
+    }
+    if (target == t_sample) {
+      writer.sample(sim);
+      ++k;
+    }
+    const auto now = std::chrono::steady_clock::now();
+    const double wall = std::chrono::duration<double>(now - wall0).count();
+    if (std::chrono::duration<double>(now - last_flush).count() > 1.0) {
+      writer.flush();
+      last_flush = now;
+      if (progress) {
+        const double rate = double(sim.steps()) / wall;
+        const double eta = (end - sim.time()) / spec.config.dt / rate;
+        std::fprintf(stderr,
+                     "\r  t = %.4g / %.4g (%.1f%%), %.0f steps/s, %zu contacts, ETA %s\x1b[K",
+                     sim.time(), end, 100.0 * sim.time() / end, rate, sim.contacts().active(),
+                     format_seconds(eta).c_str());
+      }
+    }
+    if (stop_signal) {
+      writer.flush();
+      if (progress)
+        std::fprintf(stderr, "\n");
+      std::cerr << "enduring dem: stopped by signal " << stop_signal << " at t = " << sim.time()
+                << "; the partial run file " << spec.output.file
+                << ".part is readable (restart from a checkpoint is not implemented yet)\n";
+      return 128 + stop_signal;
+    }
+    if (target == end && t_sample == end)
+      break;
+  }
+  if (progress)
+    std::fprintf(stderr, "\n");
+  if (statistics) {
+    if (!statistics->finished())
+      statistics->finish(sim);
+    writer.write_statistics(*statistics);
+  }
+  writer.commit();
+  if (spec.output.csv) {
+    std::filesystem::path csv = out;
+    csv.replace_extension(".csv");
+    export_series_csv(spec.output.file, csv.string());
+  }
+  if (mpi.size > 1) {
+    MPI_Barrier(MPI_COMM_WORLD);
+    if (mpi.rank == 0) {
+      std::vector<std::string> files;
+      for (int r = 0; r < mpi.size; ++r)
+        files.push_back(replica_file(merged_file, r));
+      merge_replicas(files, merged_file);
+    }
+  }
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  if (!quiet)
+    std::cout << "enduring dem: " << sim.system().size() << " spheres, " << sim.steps()
+              << " steps to t = " << sim.time() << " in " << format_seconds(wall) << " ("
+              << double(sim.steps()) * double(sim.system().size()) / wall
+              << " particle-steps/s); wrote " << merged_file
+              << (mpi.size > 1 ? " (ensemble of " + std::to_string(mpi.size) + " replicas)" : "")
+              << "\n";
+  return 0;
+}
+
+} // namespace enduring::dem

@@ -1,0 +1,250 @@
+#include "dem/run/run_parameters.hpp"
+
+#include "common/error.hpp"
+#include "common/units.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <sstream>
+
+namespace enduring::dem {
+
+namespace P = params::Patterns;
+
+void declare_run_parameters(params::Registry& r) {
+  r.enter("Particles");
+  r.declare("Preparation", "fcc", P::Selection("fcc|random"),
+            "Initial state with no contacts at t = 0 (paper Sec. III): an FCC lattice with "
+            "random velocities (needs Number = 4 k^3 and volume fraction <= 0.7405), or random "
+            "placement grown to the volume fraction (volume fraction <= 0.62).");
+  r.declare("Number", "4000", P::Integer(2, 50000000), "Number of spheres.");
+  r.declare("Volume fraction", "0.6", P::Double(0.01, 0.7405), "Solid volume fraction theta_p.");
+  r.declare("Radius", "1", P::Double(1e-12), "Mean sphere radius R (code units: 1).");
+  r.declare("Density", "0", P::Double(0),
+            "Solid density; 0 gives mass 1 to a sphere of radius 1 (the paper's units).");
+  r.declare("Initial velocity", "0.1", P::Double(0),
+            "Root-mean-square speed of the random initial (peculiar) velocities (zero mean).");
+  r.declare("Seed", "1", P::Integer(0), "Seed of the random number generator.");
+  r.leave();
+
+  r.enter("Contact");
+  r.declare("Normal model", "linear", P::Selection("linear|hertz"),
+            "Eq. 8 with p = 1 (linear spring-dashpot) or p = 3/2 (Hertz).");
+  r.declare("Kn", "2e5", P::Double(1e-12), "K_n of Eq. 8 (force units).");
+  r.declare("Damping", "20.04", P::Double(0), "R_e of Eq. 8, the normal dashpot resistance.");
+  r.declare("Forbid tension", "false", P::Bool(),
+            "Clip the normal force at zero (the paper allows tensile dashpot force).");
+  r.declare("Kt ratio", "0.2857142857142857", P::Double(0),
+            "K_t = ratio K_n / R_pair (project default 2/7; the paper does not state K_t).");
+  r.declare("Friction", "0.3", P::Double(0), "Coulomb friction coefficient mu.");
+  r.declare("Tangential damping", "0", P::Double(0), "eta_t of the tangential dashpot.");
+  r.declare("Expected max overlap", "0.02", P::Double(1e-6, 0.5),
+            "Largest expected overlap / R, used for the Hertz collision time that sets the "
+            "default time step and the dt <= t_c/10 check.");
+  r.leave();
+
+  r.enter("Numerics");
+  r.declare("Time step", "0", P::Double(0),
+            "Time step; 0 selects min(t_c/50, T/200) with t_c the stiffest collision time and "
+            "T the shortest oscillation period of the schedule. Must not exceed t_c/10.");
+  r.declare("Skin", "0.2", P::Double(0), "Verlet-list skin distance.");
+  r.declare("Threads", "1", P::Integer(1, 256),
+            "Threads within one box (results are bitwise reproducible for a given count).");
+  r.leave();
+
+  params::declare_schedule(r, "steady(rate=0.1, duration=10)");
+
+  r.enter("Age statistics");
+  r.declare("Enabled", "true", P::Bool(),
+            "Accumulate the contact-age statistics (age and life-span distributions, breakage "
+            "rates, stress spectrum, direction maps; docs/hdf5.md) over the window.");
+  r.declare("Window start", "0", P::Double(0), "Start of the statistics window.");
+  r.declare("Window end", "0", P::Double(0),
+            "End of the statistics window; 0 means the end of the schedule.");
+  r.declare("Sampling interval", "0.01", P::Double(1e-12),
+            "Time between samples of all current contacts.");
+  r.declare("Blocks", "10", P::Integer(1, 100000),
+            "Time blocks of the window for the jackknife standard errors (long against tau_g).");
+  r.declare(
+      "Tail start", "2", P::Double(0),
+      "Age where the exponential long-age tail of P_g is fitted (Eq. 6 with constant tau_g).");
+  r.declare("Direction age groups", "0:inf, 0:0.01, 2:3, 4:inf", P::Anything(),
+            "Age groups LO:HI of the direction maps [P_d] (Eq. 9, Figs. 3-6).");
+  r.declare("Stress ages", "1", P::List(P::Double(0), 0, 1000),
+            "Ages a at which the stress carried by contacts older than a is reported (1/gamma_dot "
+            "is added).");
+  r.declare("Confidence", "0.95", P::Double(0.5, 0.9999), "Confidence level of the intervals.");
+  r.declare("Age partition", AgePartition::standard().to_string(), P::Anything(),
+            "Interior edges of the age partition (bins [0, a_1, ..., inf)) of the spectrum.");
+  r.leave();
+
+  r.enter("Output");
+  r.declare("File", "run.h5", P::FileName(P::FileName::output),
+            "Run file (HDF5). Written as FILE.part and renamed when the run completes.");
+  r.declare("Sample interval", "0.01", P::Double(1e-12),
+            "Time between samples of the time series.");
+  r.declare("Snapshot times", "", P::List(P::Double(0), 0, 100000),
+            "Comma-separated times of particle and contact snapshots (HDF5, and VTU if on).");
+  r.declare("VTU", "true", P::Bool(), "Write snapshots also as VTU files for ParaView.");
+  r.declare("Checkpoint interval", "600", P::Double(0),
+            "Wall-clock seconds between checkpoints (0: only on SIGINT/SIGTERM and at the end).");
+  r.declare("CSV", "false", P::Bool(), "Also write the time series as FILE.csv.");
+  r.leave();
+}
+
+double stiffest_collision_time(const ContactConfig& c, double radius, double mass,
+                               double max_overlap) {
+  const double m_eff = 0.5 * mass;
+  // Stiffness K_n/R (linear) or dF/dDelta = 1.5 K_n (Delta/R)^{1/2} / R at the largest overlap.
+  const double k = c.exponent == 1.0 ? c.kn / radius : 1.5 * c.kn * std::sqrt(max_overlap) / radius;
+  const double b = c.damping / (2.0 * m_eff);
+  const double w2 = k / m_eff - b * b;
+  if (!(w2 > 0.0))
+    return 0.0; // overdamped: no oscillation
+  return units::pi / std::sqrt(w2);
+}
+
+double sphere_mass(const PreparationSpec& p) {
+  return p.density > 0 ? p.density * 4.0 / 3.0 * units::pi * std::pow(p.radius, 3)
+                       : std::pow(p.radius, 3);
+}
+
+namespace {
+std::string str(double v) {
+  std::ostringstream o;
+  o << v;
+  return o.str();
+}
+} // namespace
+
+RunSpec read_run_parameters(const params::Registry& r) {
+  RunSpec s;
+  PreparationSpec& p = s.preparation;
+  p.method = r.get("Particles/Preparation");
+  p.particles = static_cast<std::size_t>(r.get_integer("Particles/Number"));
+  p.volume_fraction = r.get_double("Particles/Volume fraction");
+  p.radius = r.get_double("Particles/Radius");
+  p.density = r.get_double("Particles/Density");
+  p.velocity = r.get_double("Particles/Initial velocity");
+  p.seed = static_cast<std::uint64_t>(r.get_integer("Particles/Seed"));
+  if (p.method == "fcc") {
+    const long k = std::lround(std::cbrt(double(p.particles) / 4.0));
+    if (std::size_t(4 * k * k * k) != p.particles)
+      throw InputError("Particles/Number", std::to_string(p.particles),
+                       "an FCC preparation needs 4 k^3 spheres (e.g. 256, 500, 864, 2048, 4000)");
+  } else if (p.volume_fraction > 0.62) {
+    throw InputError("Particles/Volume fraction", str(p.volume_fraction),
+                     "random placement reaches at most 0.62 (below random close packing); use fcc");
+  }
+
+  ContactConfig& c = s.config.contact;
+  c.exponent = r.get("Contact/Normal model") == "hertz" ? 1.5 : 1.0;
+  c.kn = r.get_double("Contact/Kn");
+  c.damping = r.get_double("Contact/Damping");
+  c.forbid_tension = r.get_bool("Contact/Forbid tension");
+  c.kt_ratio = r.get_double("Contact/Kt ratio");
+  c.mu = r.get_double("Contact/Friction");
+  c.tangential_damping = r.get_double("Contact/Tangential damping");
+
+  s.config.shear = params::read_schedule(r);
+  if (s.config.shear.quantity() != DrivenQuantity::shear_rate)
+    throw InputError("Schedule/Driven quantity", to_string(s.config.shear.quantity()),
+                     "the DEM is driven by a shear rate");
+  if (s.config.shear.units() != "nondimensional")
+    throw InputError("Schedule/Units", s.config.shear.units(),
+                     "the DEM runs in nondimensional units");
+
+  const double t_c = stiffest_collision_time(c, p.radius, sphere_mass(p),
+                                             r.get_double("Contact/Expected max overlap"));
+  double period = INFINITY;
+  for (const auto& seg : s.config.shear.segments())
+    if (seg.kind == SegmentKind::oscillate)
+      period = std::min(period, seg.period);
+  double dt = r.get_double("Numerics/Time step");
+  if (dt == 0.0) {
+    dt = std::min(t_c / 50.0, period / 200.0);
+    if (!(dt > 0.0) || !std::isfinite(dt))
+      throw InputError("Numerics/Time step", "0",
+                       "cannot choose a default: the contact is overdamped (set Time step)");
+  } else if (t_c > 0.0 && dt > t_c / 10.0) {
+    throw InputError("Numerics/Time step", str(dt),
+                     "must be <= t_c/10 = " + str(t_c / 10.0) + " (stiffest collision time " +
+                         str(t_c) + ")");
+  }
+  s.config.dt = dt;
+  s.config.skin = r.get_double("Numerics/Skin");
+  s.config.threads = static_cast<unsigned>(r.get_integer("Numerics/Threads"));
+
+  OutputSpec& o = s.output;
+  o.file = r.get("Output/File");
+  if (o.file.empty())
+    throw InputError("Output/File", "", "a file name");
+  o.sample_interval = r.get_double("Output/Sample interval");
+  if (o.sample_interval < dt)
+    throw InputError("Output/Sample interval", str(o.sample_interval),
+                     "must be at least the time step " + str(dt));
+  std::stringstream snaps(r.get("Output/Snapshot times"));
+  std::string item;
+  while (std::getline(snaps, item, ','))
+    if (item.find_first_not_of(" \t") != std::string::npos) {
+      const double t = std::stod(item);
+      if (t > s.config.shear.end_time())
+        throw InputError("Output/Snapshot times", item,
+                         "times within the schedule [0, " + str(s.config.shear.end_time()) + "]");
+      o.snapshot_times.push_back(t);
+    }
+  std::sort(o.snapshot_times.begin(), o.snapshot_times.end());
+  o.vtu = r.get_bool("Output/VTU");
+  o.checkpoint_seconds = r.get_double("Output/Checkpoint interval");
+  o.csv = r.get_bool("Output/CSV");
+  s.statistics = r.get_bool("Age statistics/Enabled");
+  stats::AgeStatisticsSettings& st = s.statistics_settings;
+  st.window_start = r.get_double("Age statistics/Window start");
+  st.window_end = r.get_double("Age statistics/Window end");
+  if (st.window_end == 0.0)
+    st.window_end = s.config.shear.end_time();
+  if (s.statistics && st.window_end > s.config.shear.end_time())
+    throw InputError("Age statistics/Window end", str(st.window_end),
+                     "at most the end of the schedule, " + str(s.config.shear.end_time()));
+  st.interval = r.get_double("Age statistics/Sampling interval");
+  st.blocks = int(r.get_integer("Age statistics/Blocks"));
+  st.tail_start = r.get_double("Age statistics/Tail start");
+  st.confidence = r.get_double("Age statistics/Confidence");
+  st.partition =
+      AgePartition::parse(r.get("Age statistics/Age partition"), "Age statistics/Age partition");
+  st.stress_ages.clear();
+  {
+    std::stringstream ss(r.get("Age statistics/Stress ages"));
+    std::string item;
+    while (std::getline(ss, item, ','))
+      if (item.find_first_not_of(" \t") != std::string::npos)
+        st.stress_ages.push_back(std::stod(item));
+  }
+  st.direction_groups.clear();
+  {
+    std::stringstream ss(r.get("Age statistics/Direction age groups"));
+    std::string item;
+    while (std::getline(ss, item, ',')) {
+      if (item.find_first_not_of(" \t") == std::string::npos)
+        continue;
+      const auto colon = item.find(':');
+      char* end = nullptr;
+      const double lo = colon == std::string::npos ? NAN : std::strtod(item.c_str(), &end);
+      const std::string hi_text = colon == std::string::npos ? "" : item.substr(colon + 1);
+      const double hi =
+          hi_text.find("inf") != std::string::npos ? INFINITY : std::strtod(hi_text.c_str(), &end);
+      if (!(lo >= 0.0) || !(hi > lo))
+        throw InputError("Age statistics/Direction age groups", item,
+                         "groups LO:HI with 0 <= LO < HI (HI may be inf), comma-separated");
+      st.direction_groups.push_back({lo, hi});
+    }
+  }
+  if (s.statistics)
+    st.validate();
+  s.config.validate();
+  s.resolved = r.resolved();
+  return s;
+}
+
+} // namespace enduring::dem

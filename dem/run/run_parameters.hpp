@@ -1,0 +1,57 @@
+// The parameter file of `enduring dem case.prm`: every entry documented with its range
+// (--print-parameters prints them), read into plain structs for the engine and the driver.
+#pragma once
+
+#include "common/params.hpp"
+#include "dem/config.hpp"
+#include "dem/stats/age_statistics.hpp"
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace enduring::dem {
+
+/// How the initial state is made (paper Sec. III: no contacts at t = 0).
+struct PreparationSpec {
+  std::string method = "fcc"; ///< fcc | random
+  std::size_t particles = 4000;
+  double volume_fraction = 0.6;
+  double radius = 1.0;
+  double density = 0.0;  ///< solid density; 0: mass 1 for radius 1 (the paper's units)
+  double velocity = 0.1; ///< rms speed of the random initial (peculiar) velocities
+  std::uint64_t seed = 1;
+};
+
+struct OutputSpec {
+  std::string file = "run.h5";
+  double sample_interval = 0.01;      ///< time between time-series samples
+  std::vector<double> snapshot_times; ///< particle + contact snapshots (HDF5 and VTU)
+  bool vtu = true;
+  double checkpoint_seconds = 600.0; ///< wall time between checkpoints (0: only at the end)
+  bool csv = false;                  ///< also write the time series as CSV
+};
+
+struct RunSpec {
+  Config config;
+  bool statistics = true; ///< the contact-age statistics of issue #4 (dem/stats/)
+  stats::AgeStatisticsSettings statistics_settings;
+  PreparationSpec preparation;
+  OutputSpec output;
+  std::string resolved; ///< the fully resolved parameter file (echoed into the run file)
+};
+
+/// Declares every entry of case.prm.
+void declare_run_parameters(params::Registry& r);
+/// Reads the parsed registry and checks what single entries cannot (dt against t_c, a volume
+/// fraction the preparation cannot reach, ...). Throws InputError before any work.
+RunSpec read_run_parameters(const params::Registry& r);
+
+/// Collision time of the stiffest expected contact: linear t_c = pi/omega_d; for Hertz at the
+/// largest expected overlap (a fraction of the radius).
+double stiffest_collision_time(const ContactConfig& c, double radius, double mass,
+                               double max_overlap);
+/// The mass of a sphere of the given radius (density 0: the paper's units, m = R^3).
+double sphere_mass(const PreparationSpec& p);
+
+} // namespace enduring::dem

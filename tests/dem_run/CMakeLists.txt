@@ -1,0 +1,8 @@
+# The `enduring dem` front end: bad input handling, ensembles over MPI ranks.
+add_test(NAME dem_run_bad_input COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/bad_input.sh $<TARGET_FILE:enduring>)
+string(REPLACE ";" " " _mpiexec "${ENDURING_MPIEXEC}")
+add_test(NAME dem_run_ensemble_2 COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ensemble.sh $<TARGET_FILE:enduring>
+                                         "${_mpiexec}")
+set_tests_properties(dem_run_bad_input dem_run_ensemble_2 PROPERTIES LABELS "quick" TIMEOUT 300
+                     ENVIRONMENT "${ENDURING_MPI_ENV}")
+set_tests_properties(dem_run_ensemble_2 PROPERTIES LABELS "quick;mpi")

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Bad input to `enduring dem`: one line naming key, value and what is allowed; exit code 2;
+# an existing output file is left untouched.
+set -u
+enduring=$1
+src=$(dirname "$0")
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+cd "$work"
+echo "finished run" > out.h5
+before=$(md5sum out.h5)
+fail=0
+check() { # name, expected text, prm body
+  printf '%s\n' "$3" > bad.prm
+  "$enduring" dem bad.prm -o out.h5 > stdout.txt 2> stderr.txt
+  rc=$?
+  lines=$(wc -l < stderr.txt)
+  if [[ $rc -ne 2 ]] || [[ $lines -ne 1 ]] || ! grep -q -- "$2" stderr.txt; then
+    echo "FAIL $1: rc=$rc lines=$lines: $(cat stderr.txt)"
+    fail=1
+  else
+    echo "ok   $1: $(cat stderr.txt)"
+  fi
+  [[ $(md5sum out.h5) == "$before" ]] || { echo "FAIL $1: out.h5 was changed"; fail=1; }
+  [[ ! -e out.h5.part ]] || { echo "FAIL $1: out.h5.part was written"; fail=1; }
+}
+check unknown-key "'Particles/Numbr'" $'subsection Particles\nset Numbr = 3\nend'
+check out-of-range "'Particles/Volume fraction' = '0.9'" $'subsection Particles\nset Volume fraction = 0.9\nend'
+check fcc-count "'Particles/Number' = '1000'" $'subsection Particles\nset Number = 1000\nend'
+check random-fraction "'Particles/Volume fraction' = '0.7'" $'subsection Particles\nset Preparation = random\nset Volume fraction = 0.7\nend'
+check dt-too-large "'Numerics/Time step' = '0.001'" $'subsection Numerics\nset Time step = 0.001\nend'
+check bad-schedule "Schedule/Segments segment 1" $'subsection Schedule\nset Segments = steady(rate=0.1)\nend'
+check missing-end "missing 'end'" $'subsection Particles\nset Number = 256'
+"$enduring" dem does-not-exist.prm -o out.h5 2> stderr.txt; rc=$?
+if [[ $rc -ne 2 ]] || ! grep -q "does-not-exist.prm" stderr.txt; then echo "FAIL missing file: rc=$rc"; fail=1; else echo "ok   missing file: $(cat stderr.txt)"; fi
+[[ $(md5sum out.h5) == "$before" ]] || { echo "FAIL: out.h5 was changed"; fail=1; }
+exit $fail

@@ -1,0 +1,31 @@
+#!/usr/bin/python3
+"""Figures of case 07: stress before and after the stop (Figs. 8-9 style)."""
+import os
+import sys
+
+import h5py
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+work = sys.argv[1]
+f = h5py.File(os.path.join(work, "run.h5"), "r")
+t = f["series/time"][()]
+s = f["stress/contact"][()] + f["stress/kinetic"][()]
+ts = float(open(os.path.join(work, "stop_time.txt")).read())
+labels = {"xz": (0, 2), "xx": (0, 0), "yy": (1, 1), "zz": (2, 2)}
+for name, window in [("stress_history", (0, t[-1])), ("stress_stop_closeup", (ts - 1, ts + 2))]:
+    fig, ax = plt.subplots(figsize=(6.4, 4))
+    m = (t >= window[0]) & (t <= window[1])
+    for lab, (i, j) in labels.items():
+        v = -0.5 * (s[:, i, j] + s[:, j, i]) if i == j else 0.5 * (s[:, i, j] + s[:, j, i])
+        ax.plot(t[m], v[m], lw=0.8, label=("sigma_" if i != j else "-sigma_") + lab)
+    ax.axvline(ts, color="k", lw=0.5, ls="--")
+    ax.set_xlabel("time")
+    ax.set_ylabel("stress (replica mean, code units)")
+    ax.set_title("Shear stopped at t = %g (Figs. 8-9)" % ts)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(os.path.join(work, name + ".png"), dpi=110)
