@@ -85,7 +85,21 @@ void Series::append_raw(const void* row, hid_t memtype) {
   ++rows_;
 }
 
+void Series::truncate(hsize_t rows) {
+  if (rows >= rows_)
+    return;
+  Shape dims{rows};
+  dims.insert(dims.end(), row_shape_.begin(), row_shape_.end());
+  check(H5Dset_extent(dataset_.id(), dims.data()), "truncate series");
+  rows_ = rows;
+}
+
 // ---------------------------------------------------------------- Location
+void Location::remove(const std::string& path) const {
+  if (has(path))
+    check(H5Ldelete(id(), path.c_str(), H5P_DEFAULT), "remove " + path);
+}
+
 bool Location::has(const std::string& path) const {
   // Check each prefix so that a missing parent is not an error.
   std::size_t pos = 0;
@@ -216,12 +230,15 @@ void Location::attr(const std::string& name, const std::string& v) const {
 
 void Location::attr(const std::string& name, const std::vector<double>& v) const {
   delete_attr_if_present(id(), name);
-  Handle space = make_space(Shape{static_cast<hsize_t>(v.size())});
+  // An empty vector is a null dataspace (a simple one of extent 0 cannot hold an attribute).
+  Handle space = v.empty() ? Handle{check_id(H5Screate(H5S_NULL), "null space"), H5Sclose}
+                           : make_space(Shape{static_cast<hsize_t>(v.size())});
   Handle a{check_id(H5Acreate2(id(), name.c_str(), H5T_NATIVE_DOUBLE, space.id(), H5P_DEFAULT,
                                H5P_DEFAULT),
                     "create attribute " + name),
            H5Aclose};
-  check(H5Awrite(a.id(), H5T_NATIVE_DOUBLE, v.data()), "write attribute " + name);
+  if (!v.empty())
+    check(H5Awrite(a.id(), H5T_NATIVE_DOUBLE, v.data()), "write attribute " + name);
 }
 
 bool Location::has_attr(const std::string& name) const {

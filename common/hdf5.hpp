@@ -79,6 +79,8 @@ public:
   template <typename T> void append(const std::vector<T>& row) { append(row.data()); }
   hsize_t rows() const { return rows_; }
   std::size_t row_size() const;
+  /// Drops the rows from `rows` on (a restart continues from an earlier checkpoint).
+  void truncate(hsize_t rows);
 
 private:
   void append_raw(const void* row, hid_t memtype);
@@ -92,6 +94,8 @@ class Location {
 public:
   hid_t id() const { return handle_.id(); }
   bool has(const std::string& path) const;
+  /// Unlinks the object at path (no error if it is missing).
+  void remove(const std::string& path) const;
 
   /// Opens the group at path, creating it (and its parents) if needed.
   Location group(const std::string& path) const;

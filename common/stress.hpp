@@ -48,6 +48,12 @@ public:
   static StressSeriesWriter reopen(const h5::Location& file);
   void append(const StressSample& s);
   hsize_t size() const { return time_.rows(); }
+  /// Drops the samples from `rows` on (restart).
+  void truncate(hsize_t rows) {
+    time_.truncate(rows);
+    contact_.truncate(rows);
+    kinetic_.truncate(rows);
+  }
 
 private:
   StressSeriesWriter() = default;

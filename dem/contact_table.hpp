@@ -27,6 +27,7 @@ struct ContactState {
   double fn_dashpot = 0.0;    ///< normal dashpot force at the last evaluation
   double fn_total = 0.0;      ///< normal force used (differs if tension is forbidden)
   Vec3 ft = Vec3::Zero();     ///< tangential force on i from j at the last evaluation
+  Vec3 branch = Vec3::Zero(); ///< x_j - x_i at the last evaluation (the state a break reports)
 };
 
 class ContactTable {

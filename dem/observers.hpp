@@ -87,6 +87,12 @@ public:
   virtual void broken(std::size_t i, std::size_t j, double birth_time, double time) {
     (void)i, (void)j, (void)birth_time, (void)time;
   }
+  /// A contact broke, with its state at the last evaluation in contact (its force and branch
+  /// then: the stress that leaves with it). The engine calls this; by default it forwards to
+  /// broken().
+  virtual void broken_with_state(const ContactSample& last, double time) {
+    broken(last.i, last.j, last.birth_time, time);
+  }
   /// One contact of a sample (Simulation::sample_contacts).
   virtual void sample(const ContactSample& c) { (void)c; }
 };

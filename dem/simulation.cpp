@@ -298,8 +298,8 @@ void Simulation::pair_loop(unsigned thread, double rate) {
         if (st) {
           ++y.broken;
           y.dissipated_breakage += 0.5 * tangential_.stiffness(r_pair) * st->spring.squaredNorm();
-          events.push_back(
-              {false, ContactTable::Index(i), ContactTable::Index(j), st->birth_time, now});
+          events.push_back({false, ContactTable::Index(i), ContactTable::Index(j), st->birth_time,
+                            now, last_sample(i, j, *st)});
           table_.close(thread, k);
         }
         continue;
@@ -329,7 +329,7 @@ void Simulation::pair_loop(unsigned thread, double rate) {
         st = &table_.open(thread, k);
         st->birth_time = now;
         ++y.formed;
-        events.push_back({true, ContactTable::Index(i), ContactTable::Index(j), now, now});
+        events.push_back({true, ContactTable::Index(i), ContactTable::Index(j), now, now, {}});
       }
       const NormalForce fn = normal_(overlap, vr, r_pair); // Eq. 8
       const TangentialForce ft = tangential_(s_old, f_old, ds, vt, std::abs(fn.total), r_pair);
@@ -346,6 +346,7 @@ void Simulation::pair_loop(unsigned thread, double rate) {
       st->fn_dashpot = fn.dashpot;
       st->fn_total = fn.total;
       st->ft = ft.force;
+      st->branch = d;
 
       y.moment += f * d.transpose();
       ++y.contacts;
@@ -394,7 +395,7 @@ void Simulation::notify_observers() {
       if (e.formed)
         o->formed(e.i, e.j, e.birth_time, e.time);
       else
-        o->broken(e.i, e.j, e.birth_time, e.time);
+        o->broken_with_state(e.last, e.time);
     }
   pending_.clear();
 }
@@ -424,23 +425,29 @@ Observables Simulation::observables() const {
   return o;
 }
 
+ContactSample Simulation::last_sample(std::size_t i, std::size_t j, const ContactState& st) const {
+  ContactSample c;
+  c.i = i;
+  c.j = j;
+  c.birth_time = st.birth_time;
+  c.branch = st.branch; // the minimum image at the last force evaluation
+  const double r = c.branch.norm();
+  c.normal = c.branch / r;
+  c.overlap = system_.radius[i] + system_.radius[j] - r;
+  c.fn_spring = st.fn_spring;
+  c.fn_dashpot = st.fn_dashpot;
+  c.fn_total = st.fn_total;
+  c.tangential = st.ft;
+  c.spring = st.spring;
+  c.force = -st.fn_total * c.normal + st.ft;
+  return c;
+}
+
 void Simulation::sample_contacts(ContactObserver& observer) const {
+  // Between steps the positions are those of the last force evaluation, so each contact's
+  // stored state describes it now.
   table_.for_each_active([&](std::size_t i, std::size_t j, const ContactState& st) {
-    ContactSample c;
-    c.i = i;
-    c.j = j;
-    c.birth_time = st.birth_time;
-    c.branch = system_.box.minimum_image_inside(system_.position[j] - system_.position[i]);
-    const double r = c.branch.norm();
-    c.normal = c.branch / r;
-    c.overlap = system_.radius[i] + system_.radius[j] - r;
-    c.fn_spring = st.fn_spring;
-    c.fn_dashpot = st.fn_dashpot;
-    c.fn_total = st.fn_total;
-    c.tangential = st.ft;
-    c.spring = st.spring;
-    c.force = -st.fn_total * c.normal + st.ft;
-    observer.sample(c);
+    observer.sample(last_sample(i, j, st));
   });
 }
 

@@ -126,8 +126,11 @@ private:
     bool formed;
     ContactTable::Index i, j;
     double birth_time, time;
+    ContactSample last; ///< a break: the contact at its last evaluation in contact
   };
 
+  /// The observers' view of contact (i, j) from its stored state.
+  ContactSample last_sample(std::size_t i, std::size_t j, const ContactState& st) const;
   void half_kick();
   void drift();
   void update_neighbours();

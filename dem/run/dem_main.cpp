@@ -2,6 +2,7 @@
 
 #include "common/error.hpp"
 #include "dem/prepare.hpp"
+#include "dem/run/checkpoint.hpp"
 #include "dem/run/ensemble.hpp"
 #include "dem/run/run_file.hpp"
 #include "dem/run/run_parameters.hpp"
@@ -16,6 +17,7 @@
 #include <iostream>
 #include <memory>
 #include <mpi.h>
+#include <optional>
 #include <unistd.h>
 
 namespace enduring::dem {
@@ -68,17 +70,14 @@ struct MpiSession {
   }
 };
 
-double end_time_of(const RunSpec& s) {
-  return s.config.shear.end_time();
-}
-
 } // namespace
 
 int dem_main(const std::vector<std::string>& args) {
   params::Registry registry;
   declare_run_parameters(registry);
   std::string case_file, output;
-  bool quiet = false;
+  bool quiet = false, restart = false;
+  std::uint64_t stop_after_steps = 0; // test hook: behave as if signalled after this many steps
   if (!args.empty() && args[0] == "--merge") {
     if (args.size() < 3)
       throw InputError("--merge", "", "enduring dem --merge OUT.h5 REPLICA.h5 [REPLICA.h5 ...]");
@@ -94,9 +93,14 @@ int dem_main(const std::vector<std::string>& args) {
       output = args[++i];
     } else if (args[i] == "--quiet") {
       quiet = true;
+    } else if (args[i] == "--restart") {
+      restart = true;
+    } else if (args[i] == "--stop-after-steps" && i + 1 < args.size()) {
+      stop_after_steps = std::stoull(args[++i]);
     } else if (!args[i].empty() && args[i][0] == '-') {
       throw InputError("argument", args[i],
-                       "one of CASE.prm, -o RUN.h5, --quiet, --print-parameters");
+                       "one of CASE.prm, -o RUN.h5, --restart, --quiet, --print-parameters, "
+                       "--merge OUT.h5 REPLICA.h5...");
     } else if (case_file.empty()) {
       case_file = args[i];
     } else {
@@ -113,98 +117,137 @@ int dem_main(const std::vector<std::string>& args) {
   if (!out.parent_path().empty() && !std::filesystem::is_directory(out.parent_path()))
     throw InputError("Output/File", spec.output.file, "its directory must exist");
 
-  // All input is good: from here on, work. Under MPI each rank runs one replica with its own
-  // seed and file; rank 0 merges them when all are done.
+  // Under MPI each rank runs one replica with its own seed and file; rank 0 merges them when
+  // all are done.
   const MpiSession mpi;
   const std::string merged_file = spec.output.file;
   if (mpi.size > 1) {
     spec.preparation.seed += 1000003ull * std::uint64_t(mpi.rank);
+    spec.config.seed += 1000003ull * std::uint64_t(mpi.rank);
     spec.output.file = replica_file(merged_file, mpi.rank);
     quiet = quiet || mpi.rank != 0;
   }
-  System system = prepare(spec.preparation);
-  Simulation sim(spec.config, std::move(system));
-  RunFileWriter writer(spec.output.file, spec.resolved, sim);
-  // The contact-age statistics observe every contact event and sample all contacts at their
-  // own interval over their window (dem/stats/).
-  std::unique_ptr<stats::AgeStatistics> statistics;
+  const std::string ckpt = checkpoint_file(spec.output.file);
+  if (!restart && std::filesystem::exists(ckpt))
+    throw InputError("Output/File", spec.output.file,
+                     "an unfinished run left the checkpoint " + ckpt +
+                         ": continue it with --restart, or remove it to start again");
+  std::optional<LoadedCheckpoint> loaded;
+  if (restart)
+    loaded = read_checkpoint(ckpt, spec.resolved); // InputError before any work
+
+  // All input is good: from here on, work.
   const auto& st = spec.statistics_settings;
-  if (spec.statistics) {
-    statistics = std::make_unique<stats::AgeStatistics>(st);
-    statistics->initialise(sim.system().box.volume(), sim.system().size(),
-                           spec.config.shear.value(std::min(st.window_start, end_time_of(spec))));
-    sim.add_observer(*statistics);
+  DriverState plan;
+  std::unique_ptr<stats::AgeStatistics> statistics;
+  std::unique_ptr<Simulation> sim_ptr;
+  std::unique_ptr<RunFileWriter> writer_ptr;
+  if (loaded) {
+    plan = loaded->driver;
+    sim_ptr = std::make_unique<Simulation>(spec.config, loaded->sim);
+    writer_ptr =
+        std::make_unique<RunFileWriter>(spec.output.file, plan.rows, plan.snapshots, plan.last_time,
+                                        plan.last_formed, plan.last_broken);
+    statistics = std::move(loaded->statistics);
+    if (statistics)
+      sim_ptr->add_observer(*statistics);
+    loaded.reset();
+  } else {
+    sim_ptr = std::make_unique<Simulation>(spec.config, prepare(spec.preparation));
+    writer_ptr = std::make_unique<RunFileWriter>(spec.output.file, spec.resolved, *sim_ptr);
+    // The contact-age statistics observe every contact event and sample all contacts at
+    // their own interval over their window (dem/stats/).
+    if (spec.statistics) {
+      statistics = std::make_unique<stats::AgeStatistics>(st);
+      const double end = spec.config.shear.end_time();
+      statistics->initialise(sim_ptr->system().box.volume(), sim_ptr->system().size(),
+                             spec.config.shear.value(std::min(st.window_start, end)));
+      sim_ptr->add_observer(*statistics);
+    }
   }
+  Simulation& sim = *sim_ptr;
+  RunFileWriter& writer = *writer_ptr;
 
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   const bool progress = !quiet && isatty(STDERR_FILENO);
   const double end = spec.config.shear.end_time();
   const double interval = spec.output.sample_interval;
-  std::size_t next_snapshot = 0;
-  std::vector<std::pair<double, std::string>> vtus;
   const std::string stem = out.stem().string();
   auto take_snapshot = [&]() {
     writer.snapshot(sim);
     if (spec.output.vtu) {
       char name[64];
-      std::snprintf(name, sizeof name, "_%04zu.vtu", vtus.size());
+      std::snprintf(name, sizeof name, "_%04zu.vtu", plan.vtus.size());
       const std::filesystem::path vtu = out.parent_path() / (stem + name);
       write_vtu(vtu.string(), sim);
-      vtus.emplace_back(sim.time(), vtu.filename().string());
-      write_pvd((out.parent_path() / (stem + ".pvd")).string(), vtus);
+      plan.vtus.emplace_back(sim.time(), vtu.filename().string());
+      write_pvd((out.parent_path() / (stem + ".pvd")).string(), plan.vtus);
     }
+  };
+  auto save = [&]() {
+    writer.flush();
+    plan.rows = writer.samples();
+    plan.snapshots = writer.snapshots();
+    plan.last_time = writer.last_time();
+    plan.last_formed = writer.last_formed();
+    plan.last_broken = writer.last_broken();
+    write_checkpoint(ckpt, spec.resolved, sim.checkpoint(), plan, statistics.get());
   };
 
   const auto wall0 = std::chrono::steady_clock::now();
-  auto last_flush = wall0;
-  writer.sample(sim);
-  while (next_snapshot < spec.output.snapshot_times.size() &&
-         spec.output.snapshot_times[next_snapshot] <= 0.0) {
-    take_snapshot();
-    ++next_snapshot;
-  }
+  const std::uint64_t steps0 = sim.steps();
+  auto last_flush = wall0, last_checkpoint = wall0;
   const std::vector<double>& snaps = spec.output.snapshot_times;
-  // Targets in time order: samples at k x interval (and at the end), snapshots where asked,
-  // contact samples of the statistics over their window.
-  std::uint64_t k_stats = 0;
+  if (!loaded && sim.steps() == 0 && writer.samples() == 0) {
+    writer.sample(sim);
+    while (plan.next_snapshot < snaps.size() && snaps[plan.next_snapshot] <= 0.0) {
+      take_snapshot();
+      ++plan.next_snapshot;
+    }
+  }
   auto next_stats = [&]() {
     if (!statistics || statistics->finished())
       return double(INFINITY);
-    const double t = st.window_start + double(k_stats) * st.interval;
+    const double t = st.window_start + double(plan.next_statistics) * st.interval;
     return t <= st.window_end + 0.5 * st.interval ? std::min(t, end) : double(INFINITY);
   };
-  if (statistics && next_stats() <= 0.0) {
+  if (statistics && sim.steps() == 0 && next_stats() <= 0.0) {
     statistics->evaluate(sim);
-    ++k_stats;
+    ++plan.next_statistics;
   }
-  for (std::uint64_t k = 1;;) {
-    const double t_sample = std::min(end, double(k) * interval);
-    const double t_snap = next_snapshot < snaps.size() ? snaps[next_snapshot] : INFINITY;
+  // Targets in time order: samples at k x interval (and at the end), snapshots where asked,
+  // contact samples of the statistics over their window.
+  while (true) {
+    const double t_sample = std::min(end, double(plan.next_sample) * interval);
+    const double t_snap =
+        plan.next_snapshot < snaps.size() ? snaps[plan.next_snapshot] : double(INFINITY);
     const double t_stats = next_stats();
     const double target = std::min({t_sample, t_snap, t_stats});
     sim.advance_to(target);
     if (target == t_stats) {
       statistics->evaluate(sim);
-      ++k_stats;
+      ++plan.next_statistics;
       if (sim.time() >= st.window_end - 0.5 * spec.config.dt && !statistics->finished())
         statistics->finish(sim);
     }
     if (target == t_snap) {
       take_snapshot();
-      ++next_snapshot;
+      ++plan.next_snapshot;
     }
     if (target == t_sample) {
       writer.sample(sim);
-      ++k;
+      ++plan.next_sample;
     }
+    if (target == end && t_sample == end)
+      break;
     const auto now = std::chrono::steady_clock::now();
     const double wall = std::chrono::duration<double>(now - wall0).count();
     if (std::chrono::duration<double>(now - last_flush).count() > 1.0) {
       writer.flush();
       last_flush = now;
       if (progress) {
-        const double rate = double(sim.steps()) / wall;
+        const double rate = double(sim.steps() - steps0) / wall;
         const double eta = (end - sim.time()) / spec.config.dt / rate;
         std::fprintf(stderr,
                      "\r  t = %.4g / %.4g (%.1f%%), %.0f steps/s, %zu contacts, ETA %s\x1b[K",
@@ -212,17 +255,23 @@ int dem_main(const std::vector<std::string>& args) {
                      format_seconds(eta).c_str());
       }
     }
+    if (spec.output.checkpoint_seconds > 0 &&
+        std::chrono::duration<double>(now - last_checkpoint).count() >
+            spec.output.checkpoint_seconds) {
+      save();
+      last_checkpoint = now;
+    }
+    if (stop_after_steps > 0 && sim.steps() >= stop_after_steps)
+      stop_signal = SIGTERM;
     if (stop_signal) {
-      writer.flush();
+      save();
       if (progress)
         std::fprintf(stderr, "\n");
       std::cerr << "enduring dem: stopped by signal " << stop_signal << " at t = " << sim.time()
-                << "; the partial run file " << spec.output.file
-                << ".part is readable (restart from a checkpoint is not implemented yet)\n";
+                << "; checkpoint " << ckpt << " written (continue with --restart); the partial "
+                << "run file " << spec.output.file << ".part is readable\n";
       return 128 + stop_signal;
     }
-    if (target == end && t_sample == end)
-      break;
   }
   if (progress)
     std::fprintf(stderr, "\n");
@@ -232,8 +281,9 @@ int dem_main(const std::vector<std::string>& args) {
     writer.write_statistics(*statistics);
   }
   writer.commit();
+  std::filesystem::remove(ckpt);
   if (spec.output.csv) {
-    std::filesystem::path csv = out;
+    std::filesystem::path csv = spec.output.file;
     csv.replace_extension(".csv");
     export_series_csv(spec.output.file, csv.string());
   }
@@ -251,7 +301,7 @@ int dem_main(const std::vector<std::string>& args) {
   if (!quiet)
     std::cout << "enduring dem: " << sim.system().size() << " spheres, " << sim.steps()
               << " steps to t = " << sim.time() << " in " << format_seconds(wall) << " ("
-              << double(sim.steps()) * double(sim.system().size()) / wall
+              << double(sim.steps() - steps0) * double(sim.system().size()) / wall
               << " particle-steps/s); wrote " << merged_file
               << (mpi.size > 1 ? " (ensemble of " + std::to_string(mpi.size) + " replicas)" : "")
               << "\n";

@@ -64,6 +64,28 @@ RunFileWriter::RunFileWriter(const std::string& path, const std::string& resolve
   last_time_ = sim.time();
 }
 
+RunFileWriter::RunFileWriter(const std::string& path, std::size_t rows, std::size_t snapshots,
+                             double last_time, std::uint64_t last_formed, std::uint64_t last_broken)
+    : file_(h5::File::reopen_part(path)), rows_(rows), snapshots_(snapshots), last_time_(last_time),
+      last_formed_(last_formed), last_broken_(last_broken) {
+  stress_ = std::make_unique<StressSeriesWriter>(StressSeriesWriter::reopen(file_));
+  stress_->truncate(rows);
+  h5::Location g = file_.open_group("series");
+  for (const auto& n : series_names()) {
+    h5::Series s = g.reopen_series(n);
+    s.truncate(rows);
+    series_.emplace(n, std::move(s));
+  }
+  for (std::size_t k = snapshots;; ++k) {
+    char name[32];
+    std::snprintf(name, sizeof name, "snapshots/%04zu", k);
+    if (!file_.has(name))
+      break;
+    file_.remove(name);
+  }
+  file_.remove("age_statistics");
+}
+
 void RunFileWriter::sample(const Simulation& sim) {
   const Observables o = sim.observables();
   const double interval = o.time - last_time_;

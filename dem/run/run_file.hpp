@@ -24,6 +24,9 @@ public:
   /// Creates FILE.part with /parameters, /constants and empty series.
   RunFileWriter(const std::string& path, const std::string& resolved_parameters,
                 const Simulation& sim);
+  /// Continues FILE.part from a checkpoint: rows and snapshots written after it are dropped.
+  RunFileWriter(const std::string& path, std::size_t rows, std::size_t snapshots, double last_time,
+                std::uint64_t last_formed, std::uint64_t last_broken);
   /// Appends one sample; formation/breakage rates are per particle per unit time over the
   /// interval since the previous sample: 2 x events / (N dt_sample).
   void sample(const Simulation& sim);
@@ -39,8 +42,11 @@ public:
     file_.commit();
   }
   const std::string& path() const { return file_.path(); }
-  /// The time series written so far (for CSV export).
   std::size_t samples() const { return rows_; }
+  std::size_t snapshots() const { return snapshots_; }
+  double last_time() const { return last_time_; }
+  std::uint64_t last_formed() const { return last_formed_; }
+  std::uint64_t last_broken() const { return last_broken_; }
 
 private:
   h5::File file_;

@@ -173,6 +173,7 @@ RunSpec read_run_parameters(const params::Registry& r) {
                          str(t_c) + ")");
   }
   s.config.dt = dt;
+  s.config.seed = p.seed + 2; // the kicks of perturb segments (Sec. IV)
   s.config.skin = r.get_double("Numerics/Skin");
   s.config.threads = static_cast<unsigned>(r.get_integer("Numerics/Threads"));
 

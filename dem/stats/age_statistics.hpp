@@ -127,11 +127,9 @@ public:
   void formed(std::size_t i, std::size_t j, double birth_time, double time) override;
   void broken(std::size_t i, std::size_t j, double birth_time, double time) override;
   /// A break with the contact's last state in contact (force and branch of its last evaluation
-  /// with overlap): also feeds the stress-weighted breakage rate 1/tau_S(a). The engine's
-  /// ContactObserver has only broken() so far; once it gains the virtual hook
-  /// `void broken_with_state(const ContactSample& last, double time)`, this overrides it.
-  /// Without it, 1/tau_S(a) is NaN (counts/breaks_with_state < counts/breaks).
-  void broken_with_state(const ContactSample& last, double time);
+  /// with overlap): also feeds the stress-weighted breakage rate 1/tau_S(a). Breaks reported
+  /// through broken() alone leave 1/tau_S(a) NaN (counts/breaks_with_state < counts/breaks).
+  void broken_with_state(const ContactSample& last, double time) override;
 
   // ---- results
   /// Adds a replica (same settings and sample times): raw sums add block by block.

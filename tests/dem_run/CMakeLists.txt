@@ -6,3 +6,5 @@ add_test(NAME dem_run_ensemble_2 COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ensemble.sh
 set_tests_properties(dem_run_bad_input dem_run_ensemble_2 PROPERTIES LABELS "quick" TIMEOUT 300
                      ENVIRONMENT "${ENDURING_MPI_ENV}")
 set_tests_properties(dem_run_ensemble_2 PROPERTIES LABELS "quick;mpi")
+add_test(NAME dem_run_restart COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/restart.sh $<TARGET_FILE:enduring>)
+set_tests_properties(dem_run_restart PROPERTIES LABELS "quick" TIMEOUT 300)
