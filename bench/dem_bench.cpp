@@ -8,6 +8,7 @@
 #include "common/error.hpp"
 #include "dem/prepare.hpp"
 #include "dem/simulation.hpp"
+#include "dem/stats/age_statistics.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -47,17 +48,41 @@ dem::Config bench_config(unsigned threads, double duration, double initial_strai
   return c;
 }
 
-/// Steps per second over `windows` windows of `steps` steps, after one untimed window.
-std::vector<double> time_windows(dem::Simulation& sim, int windows, int steps) {
-  for (int s = 0; s < steps; ++s)
+/// Forwards contact events to the statistics only while on, so that windows with and without
+/// the accumulators alternate on one simulation.
+struct Gate : dem::ContactObserver {
+  dem::stats::AgeStatistics* target = nullptr;
+  bool on = false;
+  void formed(std::size_t i, std::size_t j, double b, double t) override {
+    if (on)
+      target->formed(i, j, b, t);
+  }
+  void broken_with_state(const dem::ContactSample& last, double t) override {
+    if (on)
+      target->broken_with_state(last, t);
+  }
+};
+
+/// Steps per second over `windows` windows of `steps` steps, after one untimed window; with
+/// statistics, the accumulators sample at their interval (and see every event) in the window.
+std::vector<double> time_windows(dem::Simulation& sim, int windows, int steps, Gate* gate = nullptr,
+                                 bool statistics = false, bool settle = true) {
+  for (int s = 0; settle && s < steps; ++s)
     sim.step();
   std::vector<double> rates;
   for (int w = 0; w < windows; ++w) {
+    if (gate)
+      gate->on = statistics;
     const auto t0 = std::chrono::steady_clock::now();
-    for (int s = 0; s < steps; ++s)
+    for (int s = 0; s < steps; ++s) {
       sim.step();
+      if (statistics)
+        gate->target->evaluate(sim);
+    }
     const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     rates.push_back(double(steps) / sec);
+    if (gate)
+      gate->on = false;
   }
   return rates;
 }
@@ -191,14 +216,33 @@ int bench_dem_main(const std::vector<std::string>& args) {
   dem::Simulation pre(bench_config(1, t_pre + 1e6), std::move(lattice));
   pre.advance_to(t_pre);
   const dem::System state = pre.system();
+  const double state_strain = pre.strain();
   const std::size_t n = state.size();
-  std::cout << "  contacts at strain " << pre.strain() << ": " << pre.contacts().active()
+  std::cout << "  contacts at strain " << state_strain << ": " << pre.contacts().active()
             << ", coordination " << pre.observables().coordination << std::endl;
 
-  // enduring, 1 thread: the pre-sheared simulation itself (contact history intact).
-  const double ours = median(time_windows(pre, windows, steps)) * double(n);
+  // enduring, 1 thread: the pre-sheared simulation itself (contact history intact), with the
+  // contact-age statistics of issue #4 on at their default sampling interval (0.01), in
+  // windows alternating with windows where they are off.
+  dem::stats::AgeStatisticsSettings settings;
+  settings.window_start = pre.time();
+  settings.window_end = pre.time() + 1e6;
+  dem::stats::AgeStatistics statistics(settings);
+  statistics.initialise(pre.system().box.volume(), n, 0.1);
+  Gate gate;
+  gate.target = &statistics;
+  pre.add_observer(gate);
+  std::vector<double> on, off;
+  for (int s = 0; s < steps; ++s)
+    pre.step();
+  for (int w = 0; w < windows; ++w) {
+    on.push_back(time_windows(pre, 1, steps, &gate, true, false)[0]);
+    off.push_back(time_windows(pre, 1, steps, &gate, false, false)[0]);
+  }
+  const double ours = median(on) * double(n);
+  const double ours_bare = median(off) * double(n);
   // enduring, 2 threads, from the same positions and velocities.
-  dem::Simulation two(bench_config(2, 1e6, pre.strain()), state);
+  dem::Simulation two(bench_config(2, 1e6, state_strain), state);
   const double ours2 = median(time_windows(two, windows, steps)) * double(n);
 
   // LAMMPS from the same state.
@@ -223,8 +267,8 @@ int bench_dem_main(const std::vector<std::string>& args) {
   const double lmp2 = lammps_run("bare_2ranks", 2, 0);
 
   // Memory: peak growth per particle from this case to the state replicated 2x2x2.
-  const long ours_small = engine_peak_kb(state, pre.strain(), 1),
-             ours_big = engine_peak_kb(state, pre.strain(), 2);
+  const long ours_small = engine_peak_kb(state, state_strain, 1),
+             ours_big = engine_peak_kb(state, state_strain, 2);
   auto lammps_peak = [&](int rep) {
     const fs::path in = dir / ("memory_" + std::to_string(rep) + ".in");
     {
@@ -251,13 +295,13 @@ int bench_dem_main(const std::vector<std::string>& args) {
             << "\n  LAMMPS 1 core + pair tracker: " << lmp_tracker
             << "\n  LAMMPS 2 MPI ranks: " << lmp2 << "\n  peak memory: enduring " << ours_small
             << " -> " << ours_big << " kB, LAMMPS " << lmp_small << " -> " << lmp_big << " kB\n"
-            << "  (contact ages are always tracked by enduring; the age-statistics accumulators "
-               "of issue #4 are not part of this measurement yet)\n";
+            << "  enduring 1 thread without the statistics accumulators: " << ours_bare << "\n";
   std::cout << std::setprecision(6) << "enduring_particle_steps_per_s: " << ours << "\n"
             << "lammps_particle_steps_per_s: " << lmp1 << "\n"
             << "ratio_vs_lammps: " << ours / lmp1 << "\n"
             << "ratio_vs_lammps_tracker: " << ours / lmp_tracker << "\n"
-            << "two_thread_speedup: " << ours2 / ours << "\n"
+            << "statistics_overhead: " << ours_bare / ours - 1.0 << "\n"
+            << "two_thread_speedup: " << ours2 / ours_bare << "\n"
             << "lammps_two_rank_speedup: " << lmp2 / lmp1 << "\n"
             << "bytes_per_particle: " << bytes << "\n"
             << "lammps_bytes_per_particle: " << lmp_bytes << "\n";

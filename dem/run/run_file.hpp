@@ -32,7 +32,7 @@ public:
   void sample(const Simulation& sim);
   /// Writes particle and contact data at the current time as /snapshots/NNNN.
   void snapshot(const Simulation& sim);
-  /// Writes the contact-age statistics as /age_statistics (dem/stats/SCHEMA.md).
+  /// Writes the contact-age statistics as /age_statistics (docs/hdf5.md).
   void write_statistics(const stats::AgeStatistics& s) { s.write(file_); }
   void flush() { file_.flush(); }
   /// Completes the file: FILE.part -> FILE.

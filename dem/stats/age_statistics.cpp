@@ -645,7 +645,7 @@ TailFit AgeStatistics::tail_fit_hazard() const {
 void AgeStatistics::write(const h5::Location& where, const std::string& group) const {
   const h5::Location g = where.group(group);
   const AgeStatisticsSettings& s = settings_;
-  g.attr("description", "contact-age statistics (issue 4; dem/stats/SCHEMA.md)");
+  g.attr("description", "contact-age statistics (issue 4; docs/hdf5.md)");
   g.attr("window_start", s.window_start);
   g.attr("window_end", s.window_end);
   g.attr("interval", s.interval);

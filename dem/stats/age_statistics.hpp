@@ -134,7 +134,7 @@ public:
   // ---- results
   /// Adds a replica (same settings and sample times): raw sums add block by block.
   void merge(const AgeStatistics& other);
-  /// All derived datasets with jackknife errors (SCHEMA.md).
+  /// All derived datasets with jackknife errors (docs/hdf5.md).
   std::vector<Dataset> results() const;
   /// tau_g from the mean excess age of sampled contacts older than Tail start (the maximum
   /// likelihood fit of P_g ~ exp(-a/tau_g)), with c_s (Eq. 23).

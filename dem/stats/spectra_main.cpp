@@ -28,7 +28,7 @@ std::string pm(double v, double e) {
 std::vector<double> read_or_throw(const h5::Location& f, const std::string& path,
                                   const std::string& file, h5::Shape* shape = nullptr) {
   if (!f.has(path))
-    throw InputError("dataset", path, "not in " + file + " (see dem/stats/SCHEMA.md)");
+    throw InputError("dataset", path, "not in " + file + " (see docs/hdf5.md)");
   return f.read<double>(path, shape);
 }
 

@@ -1,5 +1,5 @@
 // `enduring spectra RUN.h5 [--csv DATASET]`: a readable summary of the contact-age statistics of
-// a run file (dem/stats/SCHEMA.md), or one dataset of the file as CSV.
+// a run file (docs/hdf5.md), or one dataset of the file as CSV.
 #pragma once
 
 #include <ostream>
