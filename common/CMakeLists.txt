@@ -14,6 +14,7 @@ add_library(enduring_common
   age_partition.cpp
   units.cpp
   params.cpp
+  text.cpp
   version.cpp)
 add_library(enduring::common ALIAS enduring_common)
 target_include_directories(enduring_common PUBLIC ${PROJECT_SOURCE_DIR}

@@ -1,6 +1,7 @@
 #include "common/age_partition.hpp"
 
 #include "common/error.hpp"
+#include "common/text.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -30,23 +31,10 @@ AgePartition AgePartition::standard() {
 }
 
 AgePartition AgePartition::parse(const std::string& text, const std::string& key) {
-  std::vector<double> e;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    const auto b = item.find_first_not_of(" \t");
-    if (b == std::string::npos)
-      continue;
-    char* end = nullptr;
-    const double v = std::strtod(item.c_str() + b, &end);
-    while (end && (*end == ' ' || *end == '\t'))
-      ++end;
-    if (end == nullptr || *end != '\0')
-      throw InputError(key, item, "a comma-separated list of positive increasing ages");
-    e.push_back(v);
-  }
+  const std::vector<double> e =
+      parse_number_list(text, key, "a comma-separated list of positive increasing ages");
   try {
-    return AgePartition(std::move(e));
+    return AgePartition(e);
   } catch (const InputError& err) {
     throw InputError(key, text, err.allowed());
   }

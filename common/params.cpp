@@ -1,6 +1,7 @@
 #include "common/params.hpp"
 
 #include "common/error.hpp"
+#include "common/text.hpp"
 
 #include <fstream>
 #include <sstream>
@@ -8,14 +9,6 @@
 namespace enduring::params {
 
 namespace {
-
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\r\n");
-  if (b == std::string::npos)
-    return "";
-  const auto e = s.find_last_not_of(" \t\r\n");
-  return s.substr(b, e - b + 1);
-}
 
 std::string join_path(const std::vector<std::string>& sections, const std::string& key) {
   std::string out;

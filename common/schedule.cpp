@@ -1,6 +1,7 @@
 #include "common/schedule.hpp"
 
 #include "common/error.hpp"
+#include "common/text.hpp"
 #include "common/units.hpp"
 
 #include <cmath>
@@ -120,14 +121,6 @@ double Schedule::integral(double t) const {
 }
 
 namespace {
-
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\n\r");
-  if (b == std::string::npos)
-    return "";
-  const auto e = s.find_last_not_of(" \t\n\r");
-  return s.substr(b, e - b + 1);
-}
 
 std::string fmt(double v) {
   std::ostringstream o;

@@ -1,5 +1,7 @@
 #include "coupling/law_prm.hpp"
 
+#include "common/text.hpp"
+
 #include "common/error.hpp"
 
 #include <cmath>
@@ -40,22 +42,7 @@ Mat3 tensor(const std::vector<double>& c) {
 }
 
 std::vector<double> parse_list(const std::string& text, const std::string& key) {
-  std::vector<double> v;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    const auto b = item.find_first_not_of(" \t");
-    if (b == std::string::npos)
-      continue;
-    char* end = nullptr;
-    const double x = std::strtod(item.c_str() + b, &end);
-    while (end && (*end == ' ' || *end == '\t'))
-      ++end;
-    if (end == nullptr || *end != '\0' || !std::isfinite(x))
-      throw InputError(key, text, "a comma-separated list of finite numbers");
-    v.push_back(x);
-  }
-  return v;
+  return parse_number_list(text, key, "a comma-separated list of finite numbers");
 }
 
 /// "isotropic" or one group of `width` numbers per bin, groups separated by ';'.

@@ -14,19 +14,6 @@ std::string checkpoint_file(const std::string& run_file) {
 
 namespace {
 
-std::vector<double> flat(const std::vector<Vec3>& v) {
-  std::vector<double> out;
-  out.reserve(3 * v.size());
-  for (const auto& x : v)
-    out.insert(out.end(), {x.x(), x.y(), x.z()});
-  return out;
-}
-std::vector<Vec3> unflat(const std::vector<double>& v) {
-  std::vector<Vec3> out(v.size() / 3);
-  for (std::size_t i = 0; i < out.size(); ++i)
-    out[i] = Vec3(v[3 * i], v[3 * i + 1], v[3 * i + 2]);
-  return out;
-}
 template <class T> std::vector<std::int64_t> to64(const std::vector<T>& v) {
   return std::vector<std::int64_t>(v.begin(), v.end());
 }
@@ -50,9 +37,9 @@ void write_checkpoint(const std::string& file, const std::string& resolved,
   f.attr("rng_state", c.rng_state);
   const System& s = c.system;
   h5::Location g = f.group("system");
-  g.write("position", flat(s.position));
-  g.write("velocity", flat(s.velocity));
-  g.write("spin", flat(s.spin));
+  g.write("position", flatten(s.position));
+  g.write("velocity", flatten(s.velocity));
+  g.write("spin", flatten(s.spin));
   g.write("radius", s.radius);
   g.write("mass", s.mass);
   g.write("inertia", s.inertia);
@@ -72,9 +59,9 @@ void write_checkpoint(const std::string& file, const std::string& resolved,
   }
   t.write("states", states);
   h5::Location e = f.group("engine");
-  e.write("force", flat(c.force));
-  e.write("torque", flat(c.torque));
-  e.write("peculiar_displacement", flat(c.peculiar_displacement));
+  e.write("force", flatten(c.force));
+  e.write("torque", flatten(c.torque));
+  e.write("peculiar_displacement", flatten(c.peculiar_displacement));
   e.attr("neighbours", std::vector<double>{c.neighbours.r_max, c.neighbours.strain_at_build,
                                            double(c.neighbours.builds)});
   const auto& y = c.last;
@@ -126,9 +113,9 @@ LoadedCheckpoint read_checkpoint(const std::string& file, const std::string& res
   c.rng_state = f.attr_string("rng_state");
   const h5::Location g = f.open_group("system");
   System& s = c.system;
-  s.position = unflat(g.read<double>("position"));
-  s.velocity = unflat(g.read<double>("velocity"));
-  s.spin = unflat(g.read<double>("spin"));
+  s.position = unflatten(g.read<double>("position"));
+  s.velocity = unflatten(g.read<double>("velocity"));
+  s.spin = unflatten(g.read<double>("spin"));
   s.radius = g.read<double>("radius");
   s.mass = g.read<double>("mass");
   s.inertia = g.read<double>("inertia");
@@ -154,9 +141,9 @@ LoadedCheckpoint read_checkpoint(const std::string& file, const std::string& res
     st.branch = Vec3(p[10], p[11], p[12]);
   }
   const h5::Location e = f.open_group("engine");
-  c.force = unflat(e.read<double>("force"));
-  c.torque = unflat(e.read<double>("torque"));
-  c.peculiar_displacement = unflat(e.read<double>("peculiar_displacement"));
+  c.force = unflatten(e.read<double>("force"));
+  c.torque = unflatten(e.read<double>("torque"));
+  c.peculiar_displacement = unflatten(e.read<double>("peculiar_displacement"));
   const auto nb = e.attr_vector("neighbours");
   c.neighbours.r_max = nb[0];
   c.neighbours.strain_at_build = nb[1];

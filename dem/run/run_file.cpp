@@ -137,13 +137,6 @@ struct SnapshotGather : ContactObserver {
     fn_dashpot.push_back(c.fn_dashpot);
   }
 };
-std::vector<double> flat(const std::vector<Vec3>& v) {
-  std::vector<double> out;
-  out.reserve(3 * v.size());
-  for (const auto& x : v)
-    out.insert(out.end(), {x.x(), x.y(), x.z()});
-  return out;
-}
 } // namespace
 
 void RunFileWriter::snapshot(const Simulation& sim) {
@@ -155,9 +148,9 @@ void RunFileWriter::snapshot(const Simulation& sim) {
   g.attr("time", sim.time());
   g.attr("strain", sim.strain());
   g.attr("le_offset", s.box.le_offset);
-  g.write("position", flat(s.position), {n, 3});
-  g.write("velocity", flat(s.velocity), {n, 3});
-  g.write("spin", flat(s.spin), {n, 3});
+  g.write("position", flatten(s.position), {n, 3});
+  g.write("velocity", flatten(s.velocity), {n, 3});
+  g.write("spin", flatten(s.spin), {n, 3});
   g.write("radius", s.radius);
   g.write("mass", s.mass);
   SnapshotGather c;

@@ -1,6 +1,7 @@
 #include "dem/run/run_parameters.hpp"
 
 #include "common/error.hpp"
+#include "common/text.hpp"
 #include "common/units.hpp"
 
 #include <algorithm>
@@ -185,16 +186,12 @@ RunSpec read_run_parameters(const params::Registry& r) {
   if (o.sample_interval < dt)
     throw InputError("Output/Sample interval", str(o.sample_interval),
                      "must be at least the time step " + str(dt));
-  std::stringstream snaps(r.get("Output/Snapshot times"));
-  std::string item;
-  while (std::getline(snaps, item, ','))
-    if (item.find_first_not_of(" \t") != std::string::npos) {
-      const double t = std::stod(item);
-      if (t > s.config.shear.end_time())
-        throw InputError("Output/Snapshot times", item,
-                         "times within the schedule [0, " + str(s.config.shear.end_time()) + "]");
-      o.snapshot_times.push_back(t);
-    }
+  o.snapshot_times = parse_number_list(r.get("Output/Snapshot times"), "Output/Snapshot times",
+                                       "comma-separated times");
+  for (double t : o.snapshot_times)
+    if (t > s.config.shear.end_time())
+      throw InputError("Output/Snapshot times", str(t),
+                       "times within the schedule [0, " + str(s.config.shear.end_time()) + "]");
   std::sort(o.snapshot_times.begin(), o.snapshot_times.end());
   o.vtu = r.get_bool("Output/VTU");
   o.checkpoint_seconds = r.get_double("Output/Checkpoint interval");
@@ -214,14 +211,8 @@ RunSpec read_run_parameters(const params::Registry& r) {
   st.confidence = r.get_double("Age statistics/Confidence");
   st.partition =
       AgePartition::parse(r.get("Age statistics/Age partition"), "Age statistics/Age partition");
-  st.stress_ages.clear();
-  {
-    std::stringstream ss(r.get("Age statistics/Stress ages"));
-    std::string item;
-    while (std::getline(ss, item, ','))
-      if (item.find_first_not_of(" \t") != std::string::npos)
-        st.stress_ages.push_back(std::stod(item));
-  }
+  st.stress_ages = parse_number_list(r.get("Age statistics/Stress ages"),
+                                     "Age statistics/Stress ages", "comma-separated ages >= 0");
   st.direction_groups.clear();
   {
     std::stringstream ss(r.get("Age statistics/Direction age groups"));
