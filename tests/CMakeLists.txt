@@ -14,3 +14,8 @@ else()
   message(FATAL_ERROR "clang-format not found: apt-get install clang-format")
 endif()
 add_subdirectory(stats)
+
+# The validation runner end to end on its fastest case (criteria, report, results.json).
+add_test(NAME validation_smoke COMMAND enduring validate --cases 01_binary_collision
+                                 --output ${CMAKE_BINARY_DIR}/Testing/validation_smoke)
+set_tests_properties(validation_smoke PROPERTIES LABELS quick TIMEOUT 300)

@@ -71,6 +71,7 @@ const std::vector<Command>& commands() {
        fem::couette_main, nullptr},
       {"validate", "run the validation suite and write build/report/",
        "usage: enduring validate [--tier quick|paper] [--cases NAME...] [--jobs N] [--estimate]\n"
+       "                         [--output DIR]   (default build/report)\n"
        "Runs the validation cases in validation/cases/ and writes build/report/index.html and\n"
        "build/report/results.json. Exits 1 when a criterion fails.\n",
        run_validate, nullptr},

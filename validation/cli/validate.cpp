@@ -232,6 +232,7 @@ int run_validate(const Args& args) {
   std::set<std::string> only;
   bool estimate = false;
   unsigned jobs = 1;
+  fs::path report = binary_dir / "report";
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a == "--tier" && i + 1 < args.size()) {
@@ -250,9 +251,12 @@ int run_validate(const Args& args) {
       jobs = static_cast<unsigned>(std::stoul(v));
     } else if (a == "--estimate") {
       estimate = true;
+    } else if (a == "--output" && i + 1 < args.size()) {
+      report = args[++i];
     } else {
       throw InputError("argument", a,
-                       "one of --tier quick|paper, --cases NAME..., --jobs N, --estimate");
+                       "one of --tier quick|paper, --cases NAME..., --jobs N, --estimate, "
+                       "--output DIR");
     }
   }
   for (const auto& n : only) {
@@ -316,7 +320,6 @@ int run_validate(const Args& args) {
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
-  const fs::path report = binary_dir / "report";
   fs::create_directories(report);
   std::string json = "{\"tier\":" + json_string(to_string(tier)) +
                      ",\"git_sha\":" + json_string(git_sha()) +
