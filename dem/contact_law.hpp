@@ -10,6 +10,14 @@
 
 namespace enduring::dem {
 
+/// Collision time pi/omega_d of a pair with contact stiffness k and reduced mass m_eff under the
+/// normal dashpot R_e of Eq. 8, omega_d = sqrt(k/m_eff - (R_e/(2 m_eff))^2); 0 if overdamped.
+inline double damped_collision_time(double stiffness, double m_eff, double damping) {
+  const double b = damping / (2.0 * m_eff);
+  const double w2 = stiffness / m_eff - b * b;
+  return w2 > 0.0 ? units::pi / std::sqrt(w2) : 0.0;
+}
+
 /// Normal force of one contact, repulsion positive, split into its spring and dashpot parts.
 struct NormalForce {
   double spring = 0.0;         ///< K_n (Delta/R_pair)^p

@@ -44,8 +44,7 @@ double linear_collision_time(const ContactConfig& c, const System& s) {
     return 0.0;
   const double m_eff = 0.5 * *std::min_element(s.mass.begin(), s.mass.end());
   const double r_pair = *std::min_element(s.radius.begin(), s.radius.end());
-  const double w2 = c.kn / (r_pair * m_eff) - std::pow(c.damping / (2.0 * m_eff), 2);
-  return w2 > 0.0 ? units::pi / std::sqrt(w2) : 0.0;
+  return damped_collision_time(c.kn / r_pair, m_eff, c.damping);
 }
 
 } // namespace

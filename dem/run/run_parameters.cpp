@@ -3,6 +3,7 @@
 #include "common/error.hpp"
 #include "common/text.hpp"
 #include "common/units.hpp"
+#include "dem/contact_law.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -99,11 +100,7 @@ double stiffest_collision_time(const ContactConfig& c, double radius, double mas
   const double m_eff = 0.5 * mass;
   // Stiffness K_n/R (linear) or dF/dDelta = 1.5 K_n (Delta/R)^{1/2} / R at the largest overlap.
   const double k = c.exponent == 1.0 ? c.kn / radius : 1.5 * c.kn * std::sqrt(max_overlap) / radius;
-  const double b = c.damping / (2.0 * m_eff);
-  const double w2 = k / m_eff - b * b;
-  if (!(w2 > 0.0))
-    return 0.0; // overdamped: no oscillation
-  return units::pi / std::sqrt(w2);
+  return damped_collision_time(k, m_eff, c.damping); // 0 if overdamped
 }
 
 double sphere_mass(const PreparationSpec& p) {

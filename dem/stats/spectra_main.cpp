@@ -2,6 +2,7 @@
 
 #include "common/error.hpp"
 #include "common/hdf5.hpp"
+#include "dem/contact_law.hpp"
 #include "dem/stats/age_statistics.hpp"
 #include "dem/stats/rate_balance.hpp"
 
@@ -138,8 +139,8 @@ void summary(const h5::Location& f, const std::string& file, std::ostream& out) 
 double binary_collision_time(double kn, double exponent, double damping, double shear_rate) {
   const double mu = 0.5; // reduced mass of two unit masses
   if (exponent == 1.0) {
-    const double w0 = kn / mu, g = damping / (2.0 * mu);
-    return M_PI / std::sqrt(w0 - g * g);
+    const double t = damped_collision_time(kn, mu, damping);
+    return t > 0.0 ? t : std::numeric_limits<double>::quiet_NaN(); // overdamped
   }
   // F = K_n Delta^{3/2}: Delta_max = (5 mu v^2 / (4 K_n))^{2/5}, t_c = 2.9432 Delta_max / v.
   const double v = 2.0 * shear_rate;
