@@ -34,10 +34,6 @@ struct StressSample {
 inline Mat3 kinetic_stress(double m, const Vec3& u, double volume) {
   return -(m / volume) * u * u.transpose();
 }
-/// Contact contribution to sigma of one contact: force on a from b, branch a -> b.
-inline Mat3 contact_stress(const Vec3& force_on_a, const Vec3& branch_a_to_b, double volume) {
-  return (1.0 / volume) * force_on_a * branch_a_to_b.transpose();
-}
 
 /// Appends stress samples to /stress in a run file, flushed as they grow.
 class StressSeriesWriter {
