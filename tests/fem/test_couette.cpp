@@ -374,12 +374,35 @@ TEST(Couette, ShearBandWidth) {
   EXPECT_EQ(shear_band_width(profile, 0.1, 1.0, 2.0), 1.0);
 }
 
+namespace {
+
+class RankFailurePrinter : public ::testing::EmptyTestEventListener {
+public:
+  explicit RankFailurePrinter(unsigned rank) : rank_(rank) {}
+  void OnTestPartResult(const ::testing::TestPartResult& r) override {
+    if (r.failed())
+      std::cerr << "[rank " << rank_ << "] "
+                << ::testing::UnitTest::GetInstance()->current_test_info()->name() << ": "
+                << (r.file_name() ? r.file_name() : "?") << ":" << r.line_number() << ": "
+                << r.summary() << std::endl;
+  }
+
+private:
+  unsigned rank_;
+};
+
+} // namespace
+
 int main(int argc, char** argv) {
   dealii::Utilities::MPI::MPI_InitFinalize mpi(argc, argv, 1);
   ::testing::InitGoogleTest(&argc, argv);
   if (!root()) {
+    // Other ranks stay quiet except for their failures, which they print with their rank (a
+    // failure seen only on rank 1 would otherwise leave nothing but an exit code).
     auto& listeners = ::testing::UnitTest::GetInstance()->listeners();
     delete listeners.Release(listeners.default_result_printer());
+    listeners.Append(
+        new RankFailurePrinter(dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD)));
   }
   return RUN_ALL_TESTS();
 }

@@ -211,6 +211,8 @@ namespace {
 // A fresh directory under the system's temporary directory, one per test run (named after
 // rank 0's process id, so ctest may run the 1- and 2-rank tests together).
 fs::path scratch() {
+  // Every rank has finished with the previous test's files before rank 0 removes them.
+  MPI_Barrier(MPI_COMM_WORLD);
   const auto id = dealii::Utilities::MPI::broadcast(MPI_COMM_WORLD, static_cast<long>(getpid()));
   const fs::path d = fs::temp_directory_path() / ("enduring_fem_test_" + std::to_string(id));
   if (root()) {
