@@ -34,6 +34,8 @@ void Config::validate() const {
   require(contact.mu >= 0.0, "Contact/Friction coefficient", contact.mu, "a number >= 0");
   require(contact.tangential_damping >= 0.0, "Contact/Tangential damping",
           contact.tangential_damping, "a number >= 0");
+  require(contact.dashpot_sign == 1.0 || contact.dashpot_sign == -1.0,
+          "Negative control/Flip dashpot sign", contact.dashpot_sign, "+1 (Eq. 8) or -1");
   require(dt > 0.0, "Numerics/Time step", dt, "a positive number");
   require(skin > 0.0, "Numerics/Verlet skin", skin, "a positive number");
   require(std::isfinite(initial_strain), "Shear/Initial strain", initial_strain, "a finite number");

@@ -18,6 +18,9 @@ struct ContactConfig {
   double kt_ratio = 2.0 / 7.0;      ///< K_t = kt_ratio K_n / R_pair (project default)
   double mu = units::paper_mu;      ///< Coulomb friction coefficient
   double tangential_damping = 0.0;  ///< eta_t of the tangential dashpot (off by default)
+  /// Negative control only: +1 is Eq. 8; -1 flips the sign of the normal dashpot (it then
+  /// feeds energy into collisions: wrong physics that the validation smoke run must catch).
+  double dashpot_sign = 1.0;
 };
 
 struct Config {

@@ -31,7 +31,7 @@ struct NormalForce {
 class NormalLaw {
 public:
   explicit NormalLaw(const ContactConfig& c)
-      : kn_(c.kn), damping_(c.damping), hertz_(c.exponent != 1.0),
+      : kn_(c.kn), damping_(c.dashpot_sign * c.damping), hertz_(c.exponent != 1.0),
         forbid_tension_(c.forbid_tension) {}
 
   NormalForce operator()(double overlap, double vr, double r_pair) const {

@@ -81,6 +81,15 @@ void declare_run_parameters(params::Registry& r) {
             "Interior edges of the age partition (bins [0, a_1, ..., inf)) of the spectrum.");
   r.leave();
 
+  r.enter("Negative control");
+  r.declare("Flip dashpot sign", "false", P::Bool(),
+            "Wrong physics on purpose, for tests that must fail: the normal dashpot of Eq. 8 "
+            "pushes instead of resisting.");
+  r.declare("Drop streaming term", "false", P::Bool(),
+            "Wrong physics on purpose, for tests that must fail: contact relative velocities "
+            "leave out the streaming difference gamma_dot dz e_x.");
+  r.leave();
+
   r.enter("Output");
   r.declare("File", "run.h5", P::FileName(P::FileName::output),
             "Run file (HDF5). Written as FILE.part and renamed when the run completes.");
@@ -144,6 +153,8 @@ RunSpec read_run_parameters(const params::Registry& r) {
   c.kt_ratio = r.get_double("Contact/Kt ratio");
   c.mu = r.get_double("Contact/Friction");
   c.tangential_damping = r.get_double("Contact/Tangential damping");
+  c.dashpot_sign = r.get_bool("Negative control/Flip dashpot sign") ? -1.0 : 1.0;
+  s.config.streaming_in_relative_velocity = !r.get_bool("Negative control/Drop streaming term");
 
   s.config.shear = params::read_schedule(r);
   if (s.config.shear.quantity() != DrivenQuantity::shear_rate)
