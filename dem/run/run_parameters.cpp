@@ -217,6 +217,7 @@ RunSpec read_run_parameters(const params::Registry& r) {
   st.blocks = int(r.get_integer("Age statistics/Blocks"));
   st.tail_start = r.get_double("Age statistics/Tail start");
   st.confidence = r.get_double("Age statistics/Confidence");
+  st.age_resolution = s.config.dt; // recorded ages are multiples of the time step
   st.partition =
       AgePartition::parse(r.get("Age statistics/Age partition"), "Age statistics/Age partition");
   st.stress_ages = parse_number_list(r.get("Age statistics/Stress ages"),

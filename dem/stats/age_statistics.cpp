@@ -66,6 +66,45 @@ double overlap(double a0, double a1, double b0, double b1) {
   return std::max(0.0, std::min(a1, b1) - std::max(a0, b0));
 }
 
+/// Adds weight w spread uniformly over [a, a + r) to the histogram counts at base (r = 0: all
+/// of it to the bin of a). Returns the part that fell into [0, young).
+double add_uniform(double* base, const Histogram& h, double a, double r, double young = 0.0) {
+  if (!(r > 0.0)) {
+    if (const std::size_t i = bin_index(h, a); i < h.size())
+      base[i] += 1.0;
+    return a < young ? 1.0 : 0.0;
+  }
+  std::size_t i = a < h.lo() ? (a + r > h.lo() ? 0 : h.size()) : bin_index(h, a);
+  for (; i < h.size() && h.edge(i) < a + r; ++i)
+    base[i] += overlap(h.edge(i), h.edge(i + 1), a, a + r) / r;
+  return overlap(0.0, young, a, a + r) / r;
+}
+
+/// Cumulative distribution of the triangular density on (L - r, L + r) at x.
+double triangle_cdf(double L, double r, double x) {
+  const double u = (x - L) / r;
+  if (u <= -1.0)
+    return 0.0;
+  if (u >= 1.0)
+    return 1.0;
+  return u <= 0.0 ? 0.5 * (1.0 + u) * (1.0 + u) : 1.0 - 0.5 * (1.0 - u) * (1.0 - u);
+}
+
+/// Adds one count spread triangularly over (L - r, L + r) (r = 0: to the bin of L).
+void add_triangle(double* base, const Histogram& h, double L, double r) {
+  if (!(r > 0.0)) {
+    if (const std::size_t i = bin_index(h, L); i < h.size())
+      base[i] += 1.0;
+    return;
+  }
+  for (std::size_t i = 0; i < h.size(); ++i) {
+    if (h.edge(i) >= L + r)
+      break;
+    if (h.edge(i + 1) > L - r)
+      base[i] += triangle_cdf(L, r, h.edge(i + 1)) - triangle_cdf(L, r, h.edge(i));
+  }
+}
+
 void bad(const std::string& key, double v, const std::string& allowed) {
   std::ostringstream s;
   s << v;
@@ -246,12 +285,9 @@ void AgeStatistics::sample(const ContactSample& c) {
   const double age = std::max(0.0, current_ - c.birth_time);
   survivor_births_.push_back(c.birth_time);
   s[o_.sampled] += 1.0;
-  if (const std::size_t i = bin_index(log_, age); i < log_.size())
-    s[o_.pg_log + i] += 1.0;
-  if (const std::size_t i = bin_index(lin_, age); i < lin_.size())
-    s[o_.pg_lin + i] += 1.0;
-  if (age < settings_.log_lo)
-    s[o_.pg_young] += 1.0;
+  const double r = settings_.age_resolution;
+  s[o_.pg_young] += add_uniform(&s[o_.pg_log], log_, age, r, settings_.log_lo);
+  add_uniform(&s[o_.pg_lin], lin_, age, r);
 
   const std::size_t k = settings_.partition.bin_of(age);
   const Vec3& n = c.normal;
@@ -311,10 +347,8 @@ void AgeStatistics::add_break(double birth_time, double time) {
   std::vector<double>& s = blocks_[block_of(time)];
   const double life = time - birth_time;
   s[o_.broken] += 1.0;
-  if (const std::size_t i = bin_index(log_, life); i < log_.size())
-    s[o_.pl_log + i] += 1.0;
-  if (const std::size_t i = bin_index(lin_, life); i < lin_.size())
-    s[o_.pl_lin + i] += 1.0;
+  add_triangle(&s[o_.pl_log], log_, life, settings_.age_resolution);
+  add_triangle(&s[o_.pl_lin], lin_, life, settings_.age_resolution);
   s[o_.breaks + settings_.partition.bin_of(life)] += 1.0;
   if (life >= settings_.tail_start)
     s[o_.tail_breaks] += 1.0;
@@ -393,8 +427,9 @@ void AgeStatistics::merge(const AgeStatistics& o) {
             same(a.interval, b.interval) && a.log_bins == b.log_bins && same(a.log_lo, b.log_lo) &&
             same(a.log_hi, b.log_hi) && a.linear_bins == b.linear_bins &&
             same(a.linear_hi, b.linear_hi) && same(a.tail_start, b.tail_start) &&
-            stress_ages_ == o.stress_ages_ && instants_ == o.instants_ && same(t0_, o.t0_) &&
-            same(t1_, o.t1_) && a.direction_groups.size() == b.direction_groups.size() &&
+            same(a.age_resolution, b.age_resolution) && stress_ages_ == o.stress_ages_ &&
+            instants_ == o.instants_ && same(t0_, o.t0_) && same(t1_, o.t1_) &&
+            a.direction_groups.size() == b.direction_groups.size() &&
             layout_.size == o.layout_.size;
   for (std::size_t g = 0; ok && g < a.direction_groups.size(); ++g)
     ok = a.direction_groups[g].lo == b.direction_groups[g].lo &&
@@ -662,6 +697,7 @@ void AgeStatistics::write(const h5::Location& where, const std::string& group) c
   g.attr("stress_ages_input", s.stress_ages);
   g.attr("stress_ages", stress_ages_);
   g.attr("confidence", s.confidence);
+  g.attr("age_resolution", s.age_resolution);
   g.attr("volume", volume_);
   g.attr("particles", std::int64_t(particles_));
   g.attr("replicas", replicas_);
@@ -713,6 +749,7 @@ AgeStatistics AgeStatistics::read(const h5::Location& where, const std::string& 
   s.tail_start = g.attr_double("tail_start");
   s.stress_ages = g.attr_vector("stress_ages_input");
   s.confidence = g.attr_double("confidence");
+  s.age_resolution = g.has_attr("age_resolution") ? g.attr_double("age_resolution") : 0.0;
   s.partition = AgePartition::read(g, "age_partition");
   AgeStatistics a(s);
   a.volume_ = g.attr_double("volume");

@@ -75,6 +75,14 @@ struct AgeStatisticsSettings {
   /// shear rate is positive.
   std::vector<double> stress_ages = {1.0};
   double confidence = 0.95; ///< of the intervals (Student t, blocks - 1 degrees of freedom)
+  /// The time step of the run (0: ages are exact, as in synthetic streams). The engine sees a
+  /// contact first at the end of the step in which it formed and last at the end of the step
+  /// before it broke, so a sampled age a stands for true ages spread uniformly over [a, a + dt)
+  /// and a recorded life span L for true ones spread triangularly over (L - dt, L + dt). The
+  /// P_g and P_L histograms and P_g(0) spread each count accordingly; without it, bins narrower
+  /// than dt alias (a bin holds one multiple of dt or none) and P_g(0), estimated below the
+  /// first log edge, depends on how t - birth rounds.
+  double age_resolution = 0.0;
 
   /// Throws InputError naming the first bad entry (keys "Age statistics/...").
   void validate() const;

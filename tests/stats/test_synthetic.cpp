@@ -160,6 +160,64 @@ TEST(SyntheticStreams, IntegratedEq11HoldsInASteadyWindow) {
   EXPECT_NEAR(find(res, "rates/formation").value[0], 2.0 * 100.0 / particles, 0.05 * 0.4);
 }
 
+/// The integrated Eq. 11 on ages the engine records: birth and break times on a step grid dt
+/// (a contact is seen first at the end of the step in which it formed, and is gone at the end
+/// of the step in which it broke; one that forms and breaks within a step is never seen).
+/// Returns chi^2 per bin of the log binning and the P_g(0) pull.
+std::pair<double, double> eq11_on_a_step_grid(double dt, double resolution) {
+  AgeStatisticsSettings set = window(40.0, 240.0, 0.25, 20);
+  set.age_resolution = resolution;
+  AgeStatistics acc(set);
+  acc.initialise(volume, particles, rate);
+  Stream st(100.0, 0.0, 240.0, mixture_life(0.7, 0.005, 2.0), isotropic, 11);
+  std::vector<Contact> seen;
+  for (Contact c : st.contacts) {
+    c.birth = std::ceil(c.birth / dt) * dt;
+    c.death = std::ceil(c.death / dt) * dt;
+    if (c.death > c.birth)
+      seen.push_back(c);
+  }
+  st.contacts = seen;
+  feed(acc, {&st});
+  const auto res = acc.results();
+  const Dataset& d = find(res, "eq11_log/difference");
+  const Dataset& m = find(res, "eq11_log/measured");
+  double chi2 = 0.0;
+  std::size_t used = 0;
+  // Bins narrower than dt share their spread counts (fully correlated, one degree of freedom
+  // between them, which the P_g(0) pull tests): chi^2 over the bins at least dt wide.
+  const Dataset& edges = find(res, "pg_log/edges");
+  for (std::size_t i = 0; i < d.value.size(); ++i)
+    if (d.error[i] > 0.0 && m.value[i] >= 1e-3 && edges.value[i + 1] - edges.value[i] >= dt) {
+      chi2 += d.value[i] * d.value[i] / (d.error[i] * d.error[i]);
+      ++used;
+    }
+  const Dataset& pg0 = find(res, "eq11/pg0");
+  const Dataset& pred = find(res, "eq11/pg0_predicted");
+  const double pull = (pg0.value[0] - pred.value[0]) / std::hypot(pg0.error[0], pred.error[0]);
+  return {chi2 / double(used), pull};
+}
+
+TEST(SyntheticStreams, IntegratedEq11HoldsOnTheEnginesStepGrid) {
+  // dt = 1e-3 is ten times the first log bin's width (1e-4 .. 1.26e-4) and a fifth of the
+  // short life: spreading each age over [a, a + dt) keeps every bin and P_g(0) consistent.
+  const auto [chi2, pull] = eq11_on_a_step_grid(1e-3, 1e-3);
+  std::cout << "Eq. 11 on a step grid dt = 1e-3: chi^2 per log bin " << chi2 << ", P_g(0) pull "
+            << pull << "\n";
+  // chi^2 per bin: neighbouring log bins share contacts, so it scatters more than 27
+  // independent bins would (0.4 to 1.7 over seeds 11-14); 2 still catches a bias of 1 sigma
+  // per bin, and P_g(0), where the rounding acts, has its own pull.
+  EXPECT_LT(chi2, 2.0);
+  EXPECT_LT(std::abs(pull), 4.0);
+  // The control: the same stream binned at the recorded ages: P_g(0), counted below the first
+  // log edge (1e-4 < dt), holds the contacts of recorded age 0 and, as t - birth rounds, some
+  // of age dt; the check must see it.
+  const auto [chi2_raw, pull_raw] = eq11_on_a_step_grid(1e-3, 0.0);
+  std::cout << "  without the spreading: chi^2 per log bin " << chi2_raw << ", P_g(0) pull "
+            << pull_raw << "\n";
+  EXPECT_GT(std::abs(pull_raw), 5.0);
+}
+
 /// Samples of short-lived contacts with directions from `direction`, fresh at every sample.
 AgeStatistics fresh_direction_samples(const std::function<Vec3(Rng&)>& direction,
                                       std::size_t per_sample, std::size_t samples) {
