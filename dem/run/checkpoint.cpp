@@ -29,7 +29,8 @@ constexpr std::size_t state_columns = 13;
 
 void write_checkpoint(const std::string& file, const std::string& resolved,
                       const Simulation::Checkpoint& c, const DriverState& d,
-                      const stats::AgeStatistics* statistics) {
+                      const stats::AgeStatistics* statistics,
+                      const std::function<void(h5::File&)>& extra) {
   h5::File f = h5::File::create(file);
   f.attr("kind", "enduring dem checkpoint");
   f.attr("resolved", resolved);
@@ -81,10 +82,10 @@ void write_checkpoint(const std::string& file, const std::string& resolved,
   e.attr("formed", static_cast<std::int64_t>(c.formed));
   e.attr("broken", static_cast<std::int64_t>(c.broken));
   h5::Location dr = f.group("driver");
-  dr.attr("state",
-          std::vector<double>{double(d.next_sample), double(d.next_snapshot),
-                              double(d.next_statistics), double(d.rows), double(d.snapshots),
-                              d.last_time, double(d.last_formed), double(d.last_broken)});
+  dr.attr("state", std::vector<double>{double(d.next_sample), double(d.next_snapshot),
+                                       double(d.next_statistics), double(d.rows),
+                                       double(d.snapshots), d.last_time, double(d.last_formed),
+                                       double(d.last_broken), double(d.next_state)});
   std::vector<double> vtu_times;
   std::string vtu_names;
   for (const auto& [time, name] : d.vtus) {
@@ -95,6 +96,8 @@ void write_checkpoint(const std::string& file, const std::string& resolved,
   dr.attr("vtu_names", vtu_names);
   if (statistics)
     statistics->write(f, "age_statistics");
+  if (extra)
+    extra(f);
   f.commit();
 }
 
@@ -103,10 +106,14 @@ LoadedCheckpoint read_checkpoint(const std::string& file, const std::string& res
     throw InputError("--restart", file,
                      "needs the checkpoint of an unfinished run, written on "
                      "SIGINT/SIGTERM or every Output/Checkpoint interval");
-  const h5::File f = h5::File::open_read(file);
-  if (f.attr_string("resolved") != resolved)
+  if (h5::File::open_read(file).attr_string("resolved") != resolved)
     throw InputError("--restart", file,
                      "was written for other parameters; restart with the case file of that run");
+  return read_checkpoint_file(file);
+}
+
+LoadedCheckpoint read_checkpoint_file(const std::string& file) {
+  const h5::File f = h5::File::open_read(file);
   LoadedCheckpoint out;
   Simulation::Checkpoint& c = out.sim;
   c.steps = std::uint64_t(f.attr_int("steps"));
@@ -177,6 +184,7 @@ LoadedCheckpoint read_checkpoint(const std::string& file, const std::string& res
   ds.last_time = d[5];
   ds.last_formed = std::uint64_t(d[6]);
   ds.last_broken = std::uint64_t(d[7]);
+  ds.next_state = d.size() > 8 ? std::size_t(d[8]) : 0;
   const auto times = dr.attr_vector("vtu_times");
   std::istringstream names(dr.attr_string("vtu_names"));
   for (double time : times) {

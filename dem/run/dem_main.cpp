@@ -6,6 +6,7 @@
 #include "dem/run/ensemble.hpp"
 #include "dem/run/run_file.hpp"
 #include "dem/run/run_parameters.hpp"
+#include "dem/run/state.hpp"
 #include "dem/run/vtu.hpp"
 #include "dem/simulation.hpp"
 
@@ -135,6 +136,16 @@ int dem_main(const std::vector<std::string>& args) {
   std::optional<LoadedCheckpoint> loaded;
   if (restart)
     loaded = read_checkpoint(ckpt, spec.resolved); // InputError before any work
+  std::optional<BranchState> branch;
+  if (spec.preparation.method == "state") { // on --restart too: its strain sets the clock
+    const auto& files = spec.preparation.state_files;
+    if (files.size() != 1 && files.size() != std::size_t(mpi.size))
+      throw InputError("Particles/State file", std::to_string(files.size()) + " files",
+                       "one state file, or one per MPI rank (" + std::to_string(mpi.size) + ")");
+    branch = read_state(files.size() == 1 ? files[0] : files[std::size_t(mpi.rank)],
+                        spec.config.contact, spec.config.seed);
+    spec.config.initial_strain = branch->strain;
+  }
 
   // All input is good: from here on, work.
   const auto& st = spec.statistics_settings;
@@ -143,6 +154,7 @@ int dem_main(const std::vector<std::string>& args) {
   std::unique_ptr<Simulation> sim_ptr;
   std::unique_ptr<RunFileWriter> writer_ptr;
   if (loaded) {
+    branch.reset();
     plan = loaded->driver;
     sim_ptr = std::make_unique<Simulation>(spec.config, loaded->sim);
     writer_ptr =
@@ -153,7 +165,9 @@ int dem_main(const std::vector<std::string>& args) {
       sim_ptr->add_observer(*statistics);
     loaded.reset();
   } else {
-    sim_ptr = std::make_unique<Simulation>(spec.config, prepare(spec.preparation));
+    sim_ptr = branch ? std::make_unique<Simulation>(spec.config, branch->checkpoint)
+                     : std::make_unique<Simulation>(spec.config, prepare(spec.preparation));
+    branch.reset();
     writer_ptr = std::make_unique<RunFileWriter>(spec.output.file, spec.resolved, *sim_ptr);
     // The contact-age statistics observe every contact event and sample all contacts at
     // their own interval over their window (dem/stats/).
@@ -223,8 +237,16 @@ int dem_main(const std::vector<std::string>& args) {
     const double t_snap =
         plan.next_snapshot < snaps.size() ? snaps[plan.next_snapshot] : double(INFINITY);
     const double t_stats = next_stats();
-    const double target = std::min({t_sample, t_snap, t_stats});
+    const double t_state = plan.next_state < spec.output.state_times.size()
+                               ? spec.output.state_times[plan.next_state]
+                               : double(INFINITY);
+    const double target = std::min({t_sample, t_snap, t_stats, t_state});
     sim.advance_to(target);
+    if (target == t_state) {
+      write_state(state_file(spec.output.file, plan.next_state), spec.resolved, sim,
+                  spec.config.contact);
+      ++plan.next_state;
+    }
     if (target == t_stats) {
       statistics->evaluate(sim);
       ++plan.next_statistics;

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <sstream>
 
 namespace enduring::dem {
@@ -16,10 +17,17 @@ namespace P = params::Patterns;
 
 void declare_run_parameters(params::Registry& r) {
   r.enter("Particles");
-  r.declare("Preparation", "fcc", P::Selection("fcc|random"),
+  r.declare("Preparation", "fcc", P::Selection("fcc|random|state"),
             "Initial state with no contacts at t = 0 (paper Sec. III): an FCC lattice with "
             "random velocities (needs Number = 4 k^3 and volume fraction <= 0.7405), or random "
-            "placement grown to the volume fraction (volume fraction <= 0.62).");
+            "placement grown to the volume fraction (volume fraction <= 0.62); or state: branch "
+            "from a state an earlier run wrote at one of its Output/State times (particles, "
+            "contacts with their ages and springs, strain), its time becoming t = 0; Number and "
+            "Volume fraction are then ignored.");
+  r.declare("State file", "", P::Anything(),
+            "Preparation = state: the state file (NAME.stateK.h5), or a comma-separated list of "
+            "one per MPI rank (an ensemble branching from states of one pre-shear taken at "
+            "different times).");
   r.declare("Number", "4000", P::Integer(2, 50000000), "Number of spheres.");
   r.declare("Volume fraction", "0.6", P::Double(0.01, 0.7405), "Solid volume fraction theta_p.");
   r.declare("Radius", "1", P::Double(1e-12), "Mean sphere radius R (code units: 1).");
@@ -101,6 +109,9 @@ void declare_run_parameters(params::Registry& r) {
   r.declare("Checkpoint interval", "600", P::Double(0),
             "Wall-clock seconds between checkpoints (0: only on SIGINT/SIGTERM and at the end).");
   r.declare("CSV", "false", P::Bool(), "Also write the time series as FILE.csv.");
+  r.declare("State times", "", P::List(P::Double(0), 0, 100000),
+            "Times at which to write the engine's state to FILE.stateK.h5 (K = 0, 1, ...), for "
+            "later runs to branch from (Particles/Preparation = state).");
   r.leave();
 }
 
@@ -135,7 +146,20 @@ RunSpec read_run_parameters(const params::Registry& r) {
   p.density = r.get_double("Particles/Density");
   p.velocity = r.get_double("Particles/Initial velocity");
   p.seed = static_cast<std::uint64_t>(r.get_integer("Particles/Seed"));
-  if (p.method == "fcc") {
+  if (p.method == "state") {
+    const std::string list = r.get("Particles/State file");
+    std::string item;
+    std::istringstream in(list);
+    while (std::getline(in, item, ','))
+      if (const std::string f = trim(item); !f.empty())
+        p.state_files.push_back(f);
+    if (p.state_files.empty())
+      throw InputError("Particles/State file", list,
+                       "one state file (or one per MPI rank) when Preparation = state");
+    for (const std::string& f : p.state_files)
+      if (!std::filesystem::exists(f))
+        throw InputError("Particles/State file", f, "an existing state file (no such file)");
+  } else if (p.method == "fcc") {
     const long k = std::lround(std::cbrt(double(p.particles) / 4.0));
     if (std::size_t(4 * k * k * k) != p.particles)
       throw InputError("Particles/Number", std::to_string(p.particles),
@@ -204,6 +228,13 @@ RunSpec read_run_parameters(const params::Registry& r) {
   o.vtu = r.get_bool("Output/VTU");
   o.checkpoint_seconds = r.get_double("Output/Checkpoint interval");
   o.csv = r.get_bool("Output/CSV");
+  o.state_times =
+      parse_number_list(r.get("Output/State times"), "Output/State times", "comma-separated times");
+  for (double t : o.state_times)
+    if (t > s.config.shear.end_time())
+      throw InputError("Output/State times", str(t),
+                       "times within the schedule [0, " + str(s.config.shear.end_time()) + "]");
+  std::sort(o.state_times.begin(), o.state_times.end());
   s.statistics = r.get_bool("Age statistics/Enabled");
   stats::AgeStatisticsSettings& st = s.statistics_settings;
   st.window_start = r.get_double("Age statistics/Window start");

@@ -14,7 +14,9 @@ namespace enduring::dem {
 
 /// How the initial state is made (paper Sec. III: no contacts at t = 0).
 struct PreparationSpec {
-  std::string method = "fcc"; ///< fcc | random
+  std::string method = "fcc"; ///< fcc | random | state
+  /// method = state: the state files to branch from (one for all replicas, or one per MPI rank).
+  std::vector<std::string> state_files;
   std::size_t particles = 4000;
   double volume_fraction = 0.6;
   double radius = 1.0;
@@ -30,6 +32,7 @@ struct OutputSpec {
   bool vtu = true;
   double checkpoint_seconds = 600.0; ///< wall time between checkpoints (0: only at the end)
   bool csv = false;                  ///< also write the time series as CSV
+  std::vector<double> state_times;   ///< engine states to branch later runs from (sorted)
 };
 
 struct RunSpec {

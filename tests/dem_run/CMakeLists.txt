@@ -8,3 +8,5 @@ set_tests_properties(dem_run_bad_input dem_run_ensemble_2 PROPERTIES LABELS "qui
 set_tests_properties(dem_run_ensemble_2 PROPERTIES LABELS "quick;mpi")
 add_test(NAME dem_run_restart COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/restart.sh $<TARGET_FILE:enduring>)
 set_tests_properties(dem_run_restart PROPERTIES LABELS "quick" TIMEOUT 300)
+add_test(NAME dem_run_branch COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/branch.sh $<TARGET_FILE:enduring>)
+set_tests_properties(dem_run_branch PROPERTIES LABELS "quick" TIMEOUT 300)

@@ -24,7 +24,10 @@ sed 's/duration=0.3); stop(duration=0.05)/duration=3)/; s/Snapshot times = 0.3/S
   "$src/small_case.prm" > long.prm
 "$enduring" dem long.prm -o c.h5 --quiet &
 pid=$!
-sleep 1.5
+# SIGTERM once the run is under way (its handler is installed when the run file exists: on a
+# loaded machine MPI start-up alone can take longer than a fixed sleep).
+for _ in $(seq 600); do [[ -e c.h5.part ]] && break; sleep 0.1; done
+sleep 0.5
 kill -TERM $pid
 wait $pid
 rc=$?
