@@ -10,3 +10,6 @@ add_test(NAME dem_run_restart COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/restart.sh $<T
 set_tests_properties(dem_run_restart PROPERTIES LABELS "quick" TIMEOUT 300)
 add_test(NAME dem_run_branch COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/branch.sh $<TARGET_FILE:enduring>)
 set_tests_properties(dem_run_branch PROPERTIES LABELS "quick" TIMEOUT 300)
+add_test(NAME dem_run_spectrum_snapshot COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/spectrum_snapshot.sh
+                                                $<TARGET_FILE:enduring>)
+set_tests_properties(dem_run_spectrum_snapshot PROPERTIES LABELS "quick" TIMEOUT 300)
