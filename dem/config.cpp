@@ -39,6 +39,13 @@ void Config::validate() const {
   require(dt > 0.0, "Numerics/Time step", dt, "a positive number");
   require(skin > 0.0, "Numerics/Verlet skin", skin, "a positive number");
   require(std::isfinite(initial_strain), "Shear/Initial strain", initial_strain, "a finite number");
+  if (barostat.enabled) {
+    require(std::isfinite(barostat.target_szz) && barostat.target_szz < 0.0,
+            "Barostat/Target normal stress", barostat.target_szz,
+            "a negative number (compressive sigma_zz, tension-positive convention)");
+    require(std::isfinite(barostat.relaxation_time) && barostat.relaxation_time > 0.0,
+            "Barostat/Relaxation time", barostat.relaxation_time, "a positive number");
+  }
   require(threads >= 1 && threads <= 1024, "Numerics/Threads", threads, "an integer in [1, 1024]");
 }
 

@@ -23,11 +23,30 @@ struct ContactConfig {
   double dashpot_sign = 1.0;
 };
 
+/// Constant normal stress in z instead of constant volume (dilation studies): the box height
+/// L_z follows a first-order barostat. Each step the box strains in z at the rate
+///   eps_dot_z = clamp((target_szz - sigma_zz) / |target_szz|, -1, 1) / relaxation_time,
+/// with sigma_zz the mixture (contact + kinetic) normal stress of the current state in the
+/// tension-positive convention of common/stress.hpp, so a compressive target is negative: a
+/// packing pressed harder than the target (sigma_zz < target) expands, a looser one is
+/// compacted. The particles' z and the box height are rescaled affinely (about the box centre);
+/// the streaming velocity eps_dot_z z e_z enters the SLLOD equations and every contact's
+/// relative velocity like the shear's, and the Lees–Edwards offset grows by L_z(t) dgamma (it
+/// stays continuous while L_z changes). The relative error is clipped at 1, so the box never
+/// strains faster than 1/relaxation_time. Choose relaxation_time >> dt |target| / (modulus):
+/// for the paper's dense cases, relaxation_time ~ 0.1-1 settles within a few time units.
+struct BarostatConfig {
+  bool enabled = false;
+  double target_szz = -100.0;   ///< target sigma_zz (tension positive; must be < 0)
+  double relaxation_time = 1.0; ///< tau_b (time units), > 0
+};
+
 struct Config {
   ContactConfig contact;
-  double dt = 1.0e-4;   ///< time step
-  double skin = 0.2;    ///< Verlet skin
-  unsigned threads = 1; ///< threads within one box; results are bitwise reproducible per count
+  BarostatConfig barostat; ///< off by default: constant volume
+  double dt = 1.0e-4;      ///< time step
+  double skin = 0.2;       ///< Verlet skin
+  unsigned threads = 1;    ///< threads within one box; results are bitwise reproducible per count
   /// Shear rate history gamma_dot(t) of the streaming velocity gamma_dot z e_x. An empty
   /// schedule means no shear; after the schedule's end the shear rate is zero. During a
   /// perturb segment (paper Sec. IV, environmental perturbations) random kicks are applied:

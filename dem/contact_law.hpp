@@ -35,7 +35,11 @@ public:
         forbid_tension_(c.forbid_tension) {}
 
   NormalForce operator()(double overlap, double vr, double r_pair) const {
-    const double x = overlap / r_pair;
+    return with_inverse_radius(overlap, vr, 1.0 / r_pair);
+  }
+  /// The same with 1/R_pair = (1/R_a + 1/R_b)/2 (the pair loop's form, without a division).
+  NormalForce with_inverse_radius(double overlap, double vr, double inv_r_pair) const {
+    const double x = overlap * inv_r_pair;
     NormalForce f;
     if (hertz_) {
       f.spring = kn_ * x * std::sqrt(x);
@@ -45,10 +49,13 @@ public:
       f.elastic_energy = 0.5 * f.spring * overlap;
     }
     f.dashpot = -damping_ * vr;
-    f.total = f.spring + f.dashpot;
-    if (forbid_tension_ && f.total < 0.0)
-      f.total = 0.0;
+    f.total = total(f.spring, f.dashpot);
     return f;
+  }
+  /// The normal force used: spring + dashpot, clipped at zero if tension is forbidden.
+  double total(double spring, double dashpot) const {
+    const double t = spring + dashpot;
+    return forbid_tension_ && t < 0.0 ? 0.0 : t;
   }
 
 private:
@@ -107,20 +114,26 @@ private:
 };
 
 /// Carries a stored tangential spring with the contact: projects it into the tangent plane of
-/// the current normal n and restores its length (the rotation of the branch vector), then turns
-/// it about n by twist = dt (omega_a + omega_b)/2 . n (the pair's spin about the normal). A
-/// rigidly rotating pair therefore keeps its spring, length and orientation relative to the
-/// pair.
-inline Vec3 carry_spring(const Vec3& s, const Vec3& n, double twist) {
+/// the current normal n, turns it about n by the angle whose tangent is tan_twist (the pair's
+/// spin about the normal, twist = dt (omega_a + omega_b)/2 . n) and restores its length. No
+/// trigonometry: with p the projection, p + tan_twist n x p points along p turned by twist
+/// (n x p is perpendicular to p and as long), and one square root rescales it. A rigidly
+/// rotating pair therefore keeps its spring, length and orientation relative to the pair.
+inline Vec3 carry_spring_tan(const Vec3& s, const Vec3& n, double tan_twist) {
   const double len2 = s.squaredNorm();
   if (len2 == 0.0)
     return s;
-  Vec3 p = s - s.dot(n) * n;
-  const double p2 = p.squaredNorm();
-  if (p2 == 0.0)
+  const Vec3 p = s - s.dot(n) * n;
+  const Vec3 q = p + tan_twist * n.cross(p);
+  const double q2 = q.squaredNorm();
+  if (q2 == 0.0)
     return Vec3::Zero();
-  p *= std::sqrt(len2 / p2);
-  return std::cos(twist) * p + std::sin(twist) * n.cross(p);
+  return q * std::sqrt(len2 / q2);
+}
+
+/// carry_spring_tan with the twist angle itself (|twist| < pi/2).
+inline Vec3 carry_spring(const Vec3& s, const Vec3& n, double twist) {
+  return carry_spring_tan(s, n, std::tan(twist));
 }
 
 } // namespace enduring::dem

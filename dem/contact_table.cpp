@@ -7,19 +7,30 @@
 
 namespace enduring::dem {
 
-ContactState& ContactTable::open(unsigned t, std::size_t k) {
-  std::vector<ContactState>& pool = pools_[t];
-  std::int32_t slot;
-  if (free_[t].empty()) {
-    slot = std::int32_t(pool.size());
-    pool.emplace_back();
-  } else {
-    slot = free_[t].back();
-    free_[t].pop_back();
-    pool[std::size_t(slot)] = ContactState{};
+namespace {
+
+/// A free slot of the pool (the last freed first), or a new one at its end.
+std::int32_t take_slot(std::vector<StoredContact>& pool, std::vector<Vec3>& forces,
+                       std::vector<std::int32_t>& free, bool keep_forces) {
+  if (!free.empty()) {
+    const std::int32_t slot = free.back();
+    free.pop_back();
+    return slot;
   }
+  pool.emplace_back();
+  if (keep_forces)
+    forces.emplace_back(Vec3::Zero());
+  return std::int32_t(pool.size() - 1);
+}
+
+} // namespace
+
+StoredContact& ContactTable::open(unsigned t, std::size_t k) {
+  const std::int32_t slot = take_slot(pools_[t], forces_[t], free_[t], keep_forces_);
   slots_[k] = slot;
-  return pool[std::size_t(slot)];
+  if (keep_forces_)
+    forces_[t][std::size_t(slot)] = Vec3::Zero();
+  return pools_[t][std::size_t(slot)] = StoredContact{};
 }
 
 void ContactTable::close(unsigned t, std::size_t k) {
@@ -27,7 +38,7 @@ void ContactTable::close(unsigned t, std::size_t k) {
   slots_[k] = -1;
 }
 
-void ContactTable::replace(std::vector<Index> offsets, std::vector<Index> partners,
+void ContactTable::replace(std::vector<Index>& offsets, std::vector<Index>& partners,
                            unsigned threads) {
   const std::size_t n = offsets.size() - 1;
   // Ranges of about equal pair counts.
@@ -40,8 +51,12 @@ void ContactTable::replace(std::vector<Index> offsets, std::vector<Index> partne
       ++i;
     ranges[t] = i;
   }
-  std::vector<std::int32_t> slots(partners.size(), -1);
-  std::vector<std::vector<ContactState>> pools(threads);
+  if (pools_.size() != threads) {
+    pools_.assign(threads, {});
+    forces_.assign(threads, {});
+    free_.assign(threads, {});
+  }
+  spare_slots_.assign(partners.size(), -1);
   auto lost = [](std::size_t a, std::size_t b) {
     return std::logic_error("dem: contact " + std::to_string(a) + "-" + std::to_string(b) +
                             " lost on list rebuild");
@@ -54,15 +69,24 @@ void ContactTable::replace(std::vector<Index> offsets, std::vector<Index> partne
       // Merge the two sorted partner lists of a.
       Index k_old = offsets_[a];
       const Index e_old = offsets_[a + 1];
-      const unsigned t_old = owner(a);
       for (Index k = offsets[a]; k < offsets[a + 1]; ++k) {
         for (; k_old < e_old && partners_[k_old] < partners[k]; ++k_old)
           if (slots_[k_old] >= 0)
             throw lost(a, partners_[k_old]);
         if (k_old < e_old && partners_[k_old] == partners[k]) {
-          if (slots_[k_old] >= 0) {
-            slots[k] = std::int32_t(pools[t].size());
-            pools[t].push_back(pools_[t_old][std::size_t(slots_[k_old])]);
+          const std::int32_t slot = slots_[k_old];
+          if (slot >= 0) {
+            const unsigned t_old = owner(a);
+            if (t_old == t) {
+              spare_slots_[k] = slot;
+            } else { // the pair changes thread: move its history to the new pool
+              const std::int32_t moved = take_slot(pools_[t], forces_[t], free_[t], keep_forces_);
+              pools_[t][std::size_t(moved)] = pools_[t_old][std::size_t(slot)];
+              if (keep_forces_)
+                forces_[t][std::size_t(moved)] = forces_[t_old][std::size_t(slot)];
+              free_[t_old].push_back(slot);
+              spare_slots_[k] = moved;
+            }
           }
           ++k_old;
         }
@@ -71,12 +95,10 @@ void ContactTable::replace(std::vector<Index> offsets, std::vector<Index> partne
         if (slots_[k_old] >= 0)
           throw lost(a, partners_[k_old]);
     }
-  offsets_ = std::move(offsets);
-  partners_ = std::move(partners);
-  slots_ = std::move(slots);
+  std::swap(offsets_, offsets);
+  std::swap(partners_, partners);
+  std::swap(slots_, spare_slots_);
   ranges_ = std::move(ranges);
-  pools_ = std::move(pools);
-  free_.assign(threads, {});
 }
 
 unsigned ContactTable::owner(std::size_t i) const {
@@ -91,18 +113,31 @@ std::size_t ContactTable::active() const {
   return n;
 }
 
-const ContactState* ContactTable::find(std::size_t i, std::size_t j) const {
+std::ptrdiff_t ContactTable::pair_index(std::size_t i, std::size_t j) const {
   if (i > j)
     std::swap(i, j);
   if (i + 1 >= offsets_.size())
-    return nullptr;
+    return -1;
   const auto first = partners_.begin() + offsets_[i];
   const auto last = partners_.begin() + offsets_[i + 1];
   const auto it = std::lower_bound(first, last, Index(j));
   if (it == last || *it != j)
+    return -1;
+  return it - partners_.begin();
+}
+
+const StoredContact* ContactTable::find(std::size_t i, std::size_t j) const {
+  const std::ptrdiff_t k = pair_index(i, j);
+  if (k < 0 || slots_[std::size_t(k)] < 0)
     return nullptr;
-  const std::int32_t slot = slots_[std::size_t(it - partners_.begin())];
-  return slot < 0 ? nullptr : &pools_[owner(i)][std::size_t(slot)];
+  return &pools_[owner(std::min(i, j))][std::size_t(slots_[std::size_t(k)])];
+}
+
+const Vec3* ContactTable::find_force(std::size_t i, std::size_t j) const {
+  const std::ptrdiff_t k = pair_index(i, j);
+  if (!keep_forces_ || k < 0 || slots_[std::size_t(k)] < 0)
+    return nullptr;
+  return &forces_[owner(std::min(i, j))][std::size_t(slots_[std::size_t(k)])];
 }
 
 } // namespace enduring::dem

@@ -1,11 +1,12 @@
 // The contact table (STYLE.md 3: history is plain data, apart from the law that updates it).
 //
 // Layout: the Verlet pair list in CSR form (pairs i < j, partners of i sorted), one slot index
-// per pair, and the ContactState of the pairs in contact in compact per-thread pools (most
-// listed pairs are not touching, so the history costs memory only for real contacts). The
-// particles are split into contiguous ranges, one per thread; a pair belongs to the thread of
-// its first particle and its state to that thread's pool, so threads open and close contacts
-// without locks and in a fixed order.
+// per pair, and the history of the pairs in contact in compact per-thread pools (most listed
+// pairs are not touching, so the history costs memory only for real contacts). The particles
+// are split into contiguous ranges, one per thread; a pair belongs to the thread of its first
+// particle and its history to that thread's pool, so threads open and close contacts without
+// locks and in a fixed order. A list rebuild only remaps the slots: histories stay where they
+// are in their pool (no copy) unless their pair changes thread.
 //
 // Pairs are keyed by particle ids, so a contact keeps its identity, birth time and spring
 // across list rebuilds and periodic / Lees–Edwards boundary crossings.
@@ -19,7 +20,8 @@
 
 namespace enduring::dem {
 
-/// History and last-evaluated forces of one contact (a pair whose spheres overlap).
+/// History and last-evaluated forces of one contact (a pair whose spheres overlap): the full
+/// view, as checkpoints and observers see it (Simulation rebuilds it from a StoredContact).
 struct ContactState {
   double birth_time = 0.0;    ///< time of the force evaluation that first saw the overlap
   Vec3 spring = Vec3::Zero(); ///< tangential spring s (in the tangent plane)
@@ -28,6 +30,16 @@ struct ContactState {
   double fn_total = 0.0;      ///< normal force used (differs if tension is forbidden)
   Vec3 ft = Vec3::Zero();     ///< tangential force on i from j at the last evaluation
   Vec3 branch = Vec3::Zero(); ///< x_j - x_i at the last evaluation (the state a break reports)
+};
+
+/// What the engine keeps of a contact (64 bytes): the rest of ContactState follows from it and
+/// the contact law (the normal spring force from the overlap of the branch, the tangential
+/// force K_t s, or K_t s + eta_t v_t with the dashpot, whose force is then kept in `ft`).
+struct StoredContact {
+  double birth_time = 0.0;
+  Vec3 spring = Vec3::Zero();
+  Vec3 branch = Vec3::Zero();
+  double fn_dashpot = 0.0;
 };
 
 class ContactTable {
@@ -44,19 +56,31 @@ public:
   unsigned threads() const { return unsigned(pools_.size()); }
   std::size_t first(unsigned t) const { return ranges_[t]; }
 
+  bool in_contact(std::size_t k) const { return slots_[k] >= 0; }
   /// The contact of pair k (owned by thread t), or nullptr if the pair is not in contact.
-  ContactState* contact(unsigned t, std::size_t k) {
+  StoredContact* contact(unsigned t, std::size_t k) {
     return slots_[k] < 0 ? nullptr : &pools_[t][std::size_t(slots_[k])];
   }
+  /// Its tangential force (kept only with a tangential dashpot, see keep_forces).
+  Vec3& force(unsigned t, std::size_t k) { return forces_[t][std::size_t(slots_[k])]; }
   /// Opens a contact for pair k (not in contact) in thread t's pool.
-  ContactState& open(unsigned t, std::size_t k);
+  StoredContact& open(unsigned t, std::size_t k);
   /// Closes the contact of pair k.
   void close(unsigned t, std::size_t k);
 
+  /// Keep a tangential force per contact (only needed with a tangential dashpot). Call before
+  /// the first replace().
+  void keep_forces(bool keep) { keep_forces_ = keep; }
+  bool keeps_forces() const { return keep_forces_; }
+
   /// Installs a new pair list (CSR, partners of each i sorted, all > i), splits the particles
   /// into `threads` ranges of about equal pair counts and carries every contact to the new
-  /// list. Throws std::logic_error if a contact is missing from the new list.
-  void replace(std::vector<Index> offsets, std::vector<Index> partners, unsigned threads);
+  /// list. On return offsets/partners hold the previous list (their storage is reused by the
+  /// next build). Throws std::logic_error if a contact is missing from the new list.
+  void replace(std::vector<Index>& offsets, std::vector<Index>& partners, unsigned threads);
+
+  /// The thread that owns particle i.
+  unsigned owner(std::size_t i) const;
 
   /// The pair list (checkpoints).
   const std::vector<Index>& offsets() const { return offsets_; }
@@ -65,25 +89,34 @@ public:
   /// Number of contacts.
   std::size_t active() const;
   /// The contact (i, j) in either order, or nullptr if those particles are not in contact.
-  const ContactState* find(std::size_t i, std::size_t j) const;
+  const StoredContact* find(std::size_t i, std::size_t j) const;
+  /// Its tangential force, if forces are kept (else nullptr).
+  const Vec3* find_force(std::size_t i, std::size_t j) const;
 
-  /// Calls f(i, j, state) for every contact, in order of (i, j).
+  /// Calls f(i, j, contact, force) for every contact, in order of (i, j); force is nullptr
+  /// unless forces are kept.
   template <class F> void for_each_active(F&& f) const {
     for (unsigned t = 0; t < threads(); ++t)
       for (std::size_t i = ranges_[t]; i < ranges_[t + 1]; ++i)
         for (Index k = offsets_[i]; k < offsets_[i + 1]; ++k)
-          if (slots_[k] >= 0)
-            f(i, std::size_t(partners_[k]), pools_[t][std::size_t(slots_[k])]);
+          if (slots_[k] >= 0) {
+            const std::size_t slot = std::size_t(slots_[k]);
+            f(i, std::size_t(partners_[k]), pools_[t][slot],
+              keep_forces_ ? &forces_[t][slot] : nullptr);
+          }
   }
 
 private:
-  unsigned owner(std::size_t i) const;
+  /// Pair k's (i, j) position in the pair list, or -1.
+  std::ptrdiff_t pair_index(std::size_t i, std::size_t j) const;
 
   std::vector<Index> offsets_, partners_;
-  std::vector<std::int32_t> slots_; ///< per pair: index into its thread's pool, or -1
+  std::vector<std::int32_t> slots_, spare_slots_; ///< per pair: index into its pool, or -1
   std::vector<std::size_t> ranges_;
-  std::vector<std::vector<ContactState>> pools_;
+  std::vector<std::vector<StoredContact>> pools_;
+  std::vector<std::vector<Vec3>> forces_;       ///< per pool slot, if kept
   std::vector<std::vector<std::int32_t>> free_; ///< per thread: free pool slots (LIFO)
+  bool keep_forces_ = false;
 };
 
 } // namespace enduring::dem

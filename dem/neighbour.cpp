@@ -30,6 +30,7 @@ void NeighbourSearch::build(const System& s, double strain,
   const std::size_t n = s.size();
   r_max_ = s.max_radius();
   strain_at_build_ = strain;
+  height_at_build_ = box.length.z();
   ++builds_;
   const double cut = 2.0 * r_max_ + skin_;
   for (int d = 0; d < 3; ++d)
@@ -44,68 +45,67 @@ void NeighbourSearch::build(const System& s, double strain,
   const double hx = box.length.x() / nc[0];
   auto flat = [&](int cx, int cy, int cz) { return (std::size_t(cz) * nc[1] + cy) * nc[0] + cx; };
 
-  // Counting sort of the particles into cells.
+  // Counting sort of the particles into cells (buffers kept between builds).
   const std::size_t ncells = std::size_t(nc[0]) * nc[1] * nc[2];
-  std::vector<std::size_t> cell_start(ncells + 1, 0), cell_of_particle(n);
+  cell_start_.assign(ncells + 1, 0);
+  cell_of_.resize(n);
+  members_.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     const Vec3& x = s.position[i];
-    cell_of_particle[i] =
-        flat(cell_of(x.x(), box.length.x(), nc[0]), cell_of(x.y(), box.length.y(), nc[1]),
-             cell_of(x.z(), box.length.z(), nc[2]));
-    ++cell_start[cell_of_particle[i] + 1];
+    cell_of_[i] = std::uint32_t(flat(cell_of(x.x(), box.length.x(), nc[0]),
+                                     cell_of(x.y(), box.length.y(), nc[1]),
+                                     cell_of(x.z(), box.length.z(), nc[2])));
+    ++cell_start_[cell_of_[i] + 1];
   }
   for (std::size_t c = 0; c < ncells; ++c)
-    cell_start[c + 1] += cell_start[c];
-  std::vector<std::size_t> fill(cell_start.begin(), cell_start.end() - 1), members(n);
-  for (std::size_t i = 0; i < n; ++i)
-    members[fill[cell_of_particle[i]]++] = i;
-
-  std::vector<std::pair<ContactTable::Index, ContactTable::Index>> found;
-  std::vector<std::size_t> candidates;
-  for (int cz = 0; cz < nc[2]; ++cz)
-    for (int cy = 0; cy < nc[1]; ++cy)
-      for (int cx = 0; cx < nc[0]; ++cx) {
-        const std::size_t home = flat(cx, cy, cz);
-        if (cell_start[home] == cell_start[home + 1])
-          continue;
-        candidates.clear();
-        for (int dz = -1; dz <= 1; ++dz) {
-          const int z = cz + dz;
-          // The layer beyond the top face is the bottom layer shifted by +offset, and
-          // conversely: look for partners at x - shift in the unshifted layer.
-          const double shift = z >= nc[2] ? box.le_offset : (z < 0 ? -box.le_offset : 0.0);
-          const double lo = -0.5 * box.length.x() + cx * hx - shift - hx;
-          const double hi = lo + 3.0 * hx;
-          const int x_first = int(std::floor((lo + 0.5 * box.length.x()) / hx));
-          const int x_last = int(std::ceil((hi + 0.5 * box.length.x()) / hx)) - 1;
-          for (int dy = -1; dy <= 1; ++dy)
-            for (int x = x_first; x <= x_last; ++x)
-              candidates.push_back(flat(mod(x, nc[0]), mod(cy + dy, nc[1]), mod(z, nc[2])));
-        }
-        std::sort(candidates.begin(), candidates.end());
-        candidates.erase(std::unique(candidates.begin(), candidates.end()), candidates.end());
-        for (std::size_t a = cell_start[home]; a < cell_start[home + 1]; ++a) {
-          const std::size_t i = members[a];
-          for (const std::size_t c : candidates)
-            for (std::size_t b = cell_start[c]; b < cell_start[c + 1]; ++b) {
-              const std::size_t j = members[b];
-              if (j <= i)
-                continue;
-              const double rc = s.radius[i] + s.radius[j] + skin_;
-              if (box.minimum_image_inside(s.position[j] - s.position[i]).squaredNorm() < rc * rc)
-                found.emplace_back(ContactTable::Index(i), ContactTable::Index(j));
-            }
-        }
-      }
-  std::sort(found.begin(), found.end());
-  offsets.assign(n + 1, 0);
-  partners.resize(found.size());
-  for (std::size_t k = 0; k < found.size(); ++k) {
-    ++offsets[found[k].first + 1];
-    partners[k] = found[k].second;
+    cell_start_[c + 1] += cell_start_[c];
+  {
+    std::vector<std::uint32_t>& fill = candidates_; // scratch
+    fill.assign(cell_start_.begin(), cell_start_.end() - 1);
+    for (std::size_t i = 0; i < n; ++i)
+      members_[fill[cell_of_[i]]++] = std::uint32_t(i);
   }
-  for (std::size_t i = 0; i < n; ++i)
-    offsets[i + 1] += offsets[i];
+
+  // Each particle's partners j > i from the cells within reach, written in id order (CSR
+  // directly, no global sort); a cell layer seen across the z face is searched over the x
+  // range shifted by the Lees–Edwards offset.
+  offsets.assign(n + 1, 0);
+  partners.clear();
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t home = cell_of_[i];
+    const int cx = int(home % std::size_t(nc[0]));
+    const int cy = int((home / std::size_t(nc[0])) % std::size_t(nc[1]));
+    const int cz = int(home / (std::size_t(nc[0]) * std::size_t(nc[1])));
+    candidates_.clear();
+    for (int dz = -1; dz <= 1; ++dz) {
+      const int z = cz + dz;
+      // The layer beyond the top face is the bottom layer shifted by +offset, and
+      // conversely: look for partners at x - shift in the unshifted layer.
+      const double shift = z >= nc[2] ? box.le_offset : (z < 0 ? -box.le_offset : 0.0);
+      const double lo = -0.5 * box.length.x() + cx * hx - shift - hx;
+      const double hi = lo + 3.0 * hx;
+      const int x_first = int(std::floor((lo + 0.5 * box.length.x()) / hx));
+      const int x_last = int(std::ceil((hi + 0.5 * box.length.x()) / hx)) - 1;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int x = x_first; x <= x_last; ++x)
+          candidates_.push_back(
+              std::uint32_t(flat(mod(x, nc[0]), mod(cy + dy, nc[1]), mod(z, nc[2]))));
+    }
+    std::sort(candidates_.begin(), candidates_.end());
+    candidates_.erase(std::unique(candidates_.begin(), candidates_.end()), candidates_.end());
+    const std::size_t start = partners.size();
+    for (const std::uint32_t c : candidates_)
+      for (std::size_t b = cell_start_[c]; b < cell_start_[c + 1]; ++b) {
+        const std::size_t j = members_[b];
+        if (j <= i)
+          continue;
+        const double rc = s.radius[i] + s.radius[j] + skin_;
+        if (box.minimum_image_inside(s.position[j] - s.position[i]).squaredNorm() < rc * rc)
+          partners.push_back(ContactTable::Index(j));
+      }
+    std::sort(partners.begin() + std::ptrdiff_t(start), partners.end());
+    offsets[i + 1] = ContactTable::Index(partners.size());
+  }
 }
 
 } // namespace enduring::dem

@@ -26,10 +26,14 @@ struct EnergyLedger {
   double dissipated_tangential = 0.0; ///< tangential dashpot while sticking
   double dissipated_sliding = 0.0;    ///< Coulomb slip: work of the force minus stored change
   double dissipated_breakage = 0.0;   ///< tangential spring energy left when a contact breaks
+  /// Barostat (Config::barostat): integral of V eps_dot_z sigma_zz, contact plus kinetic part
+  /// (the same power balance with the box's z strain rate; negative while the packing expands
+  /// against its compressive stress).
+  double work_barostat = 0.0;
 
   double work_shear() const { return work_contact + work_kinetic; }
-  /// All energy put in: the shear and the kicks.
-  double work() const { return work_shear() + work_perturbation; }
+  /// All energy put in: the shear, the kicks and the barostat.
+  double work() const { return work_shear() + work_perturbation + work_barostat; }
   double dissipated() const {
     return dissipated_normal + dissipated_tangential + dissipated_sliding + dissipated_breakage;
   }

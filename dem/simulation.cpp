@@ -65,7 +65,15 @@ Simulation::Simulation(Config config, System system)
   for (Vec3& x : system_.position)
     system_.box.wrap(x);
   rebuild_list();
+  fill_hot();
+  // Contacts overlapping at t = 0 are born at t = 0; their formation events are kept as bare
+  // pairs (a dense start has one per contact) and delivered before those of the first step.
+  initial_evaluation_ = true;
   compute_forces(false);
+  initial_evaluation_ = false;
+  table_.for_each_active([&](std::size_t i, std::size_t j, const StoredContact&, const Vec3*) {
+    initial_formed_.emplace_back(ContactTable::Index(i), ContactTable::Index(j));
+  });
 }
 
 Simulation::Simulation(Config config, const Checkpoint& c)
@@ -73,7 +81,12 @@ Simulation::Simulation(Config config, const Checkpoint& c)
       tangential_(config_.contact), search_(config_.skin), steps_(c.steps) {
   config_.validate();
   allocate_buffers();
-  table_.replace(c.offsets, c.partners, config_.threads);
+  std::vector<ContactTable::Index> offsets = c.offsets, partners = c.partners;
+  table_.replace(offsets, partners, config_.threads);
+  for (std::size_t i = 0; i < system_.size(); ++i) {
+    hot_[i].radius = system_.radius[i];
+    hot_[i].inv_radius = 1.0 / system_.radius[i];
+  }
   for (std::size_t k = 0; k < c.contacts.size(); ++k) {
     const std::size_t i = c.contact_i[k], j = c.contact_j[k];
     const ContactTable::Index* first = c.partners.data() + c.offsets[i];
@@ -81,15 +94,22 @@ Simulation::Simulation(Config config, const Checkpoint& c)
     const ContactTable::Index* it = std::lower_bound(first, last, ContactTable::Index(j));
     if (it == last || *it != j)
       throw std::logic_error("dem: checkpoint contact not in its pair list");
-    unsigned t = 0;
-    while (table_.first(t + 1) <= i)
-      ++t;
-    table_.open(t, std::size_t(it - c.partners.data())) = c.contacts[k];
+    const unsigned t = table_.owner(i);
+    const std::size_t pair = std::size_t(it - c.partners.data());
+    const ContactState& st = c.contacts[k];
+    StoredContact& e = table_.open(t, pair);
+    e.birth_time = st.birth_time;
+    e.spring = st.spring;
+    e.branch = st.branch;
+    e.fn_dashpot = st.fn_dashpot;
+    if (table_.keeps_forces())
+      table_.force(t, pair) = st.ft;
   }
   forces_[0] = c.force;
   torques_[0] = c.torque;
-  peculiar_displacement_ = c.peculiar_displacement; // drift() recomputes max_peculiar_
+  peculiar_displacement_ = c.peculiar_displacement; // kick_drift() recomputes max_peculiar_
   search_.restore(c.neighbours);
+  size_touch_buffers();
   last_ = c.last;
   ledger_ = c.ledger;
   formed_ = c.formed;
@@ -103,16 +123,19 @@ Simulation::Checkpoint Simulation::checkpoint() const {
   c.system = system_;
   c.offsets = table_.offsets();
   c.partners = table_.partners();
-  table_.for_each_active([&](std::size_t i, std::size_t j, const ContactState& st) {
-    c.contact_i.push_back(ContactTable::Index(i));
-    c.contact_j.push_back(ContactTable::Index(j));
-    c.contacts.push_back(st);
-  });
+  table_.for_each_active(
+      [&](std::size_t i, std::size_t j, const StoredContact& st, const Vec3* ft) {
+        c.contact_i.push_back(ContactTable::Index(i));
+        c.contact_j.push_back(ContactTable::Index(j));
+        c.contacts.push_back(full_state(i, j, st, ft));
+      });
   c.force = forces_[0];
   c.torque = torques_[0];
   c.peculiar_displacement = peculiar_displacement_;
   c.neighbours = search_.state();
-  c.last = last_;
+  c.last = contact_sums();
+  c.last.moment(0, 2) = last_.moment(0, 2); // as summed by the pair loop (ledger, barostat)
+  c.last.moment(2, 2) = last_.moment(2, 2);
   c.ledger = ledger_;
   c.formed = formed_;
   c.broken = broken_;
@@ -124,14 +147,16 @@ Simulation::Checkpoint Simulation::checkpoint() const {
 
 void Simulation::allocate_buffers() {
   pool_ = std::make_unique<ThreadPool>(config_.threads);
+  table_.keep_forces(config_.contact.tangential_damping != 0.0);
   const std::size_t n = system_.size();
-  predicted_velocity_ = system_.velocity;
-  predicted_spin_ = system_.spin;
+  hot_.resize(n);
   forces_.assign(config_.threads, std::vector<Vec3>(n, Vec3::Zero()));
   torques_ = forces_;
   tallies_.resize(config_.threads);
   partial_.resize(config_.threads);
   events_.resize(config_.threads);
+  touch_.resize(config_.threads);
+  peculiar_displacement_.assign(n, Vec3::Zero());
 }
 
 double Simulation::shear_rate_at(double t) const {
@@ -149,13 +174,26 @@ double Simulation::strain_at(double t) const {
 }
 
 void Simulation::step() {
-  half_kick();
-  drift();
+  if (config_.barostat.enabled)
+    strain_rate_z_ = barostat_rate();
+  kick_drift();
   update_neighbours();
   compute_forces(true);
-  half_kick();
+  kick();
   perturb();
   notify_observers();
+}
+
+// Config::barostat: the box's z strain rate for the coming step from sigma_zz now (contact
+// part of the last evaluation plus the kinetic part of the current velocities).
+double Simulation::barostat_rate() const {
+  const BarostatConfig& b = config_.barostat;
+  double mu2 = 0.0;
+  for (std::size_t i = 0; i < system_.size(); ++i)
+    mu2 += system_.mass[i] * system_.velocity[i].z() * system_.velocity[i].z();
+  const double szz = (last_.moment(2, 2) - mu2) / system_.box.volume();
+  const double error = std::clamp((b.target_szz - szz) / std::abs(b.target_szz), -1.0, 1.0);
+  return error / b.relaxation_time;
 }
 
 void Simulation::advance_to(double t) {
@@ -163,88 +201,228 @@ void Simulation::advance_to(double t) {
     step();
 }
 
-void Simulation::half_kick() {
-  const double h = 0.5 * config_.dt;
-  const double rate = shear_rate();
-  const std::vector<Vec3>& f = forces_[0];
-  const std::vector<Vec3>& tq = torques_[0];
+namespace {
+
+/// Box::wrap for a particle that moved by much less than a box length since it was inside.
+inline void wrap_near(const Box& box, Vec3& x) {
+  const Vec3& L = box.length;
+  if (x.z() >= 0.5 * L.z()) {
+    x.z() -= L.z();
+    x.x() -= box.le_offset;
+  } else if (x.z() < -0.5 * L.z()) {
+    x.z() += L.z();
+    x.x() += box.le_offset;
+  }
+  while (x.x() >= 0.5 * L.x())
+    x.x() -= L.x();
+  while (x.x() < -0.5 * L.x())
+    x.x() += L.x();
+  if (x.y() >= 0.5 * L.y())
+    x.y() -= L.y();
+  else if (x.y() < -0.5 * L.y())
+    x.y() += L.y();
+}
+
+} // namespace
+
+// The first pass of a step, fused: half kick u += dt/2 (F/m - gamma_dot u_z e_x),
+// omega += dt/2 T/I; drift x += u dt + z_mid (strain(t+dt) - strain(t)) e_x, wrap; the
+// velocities predicted for t + dt with the forces of t (second-order dashpots); the pair
+// loop's particle data; zero force buffer 0 for the evaluation.
+void Simulation::kick_drift() {
+  const double dt = config_.dt;
+  const double h = 0.5 * dt;
+  const double t0 = time();
+  const double rate0 = shear_rate_at(t0), rate1 = shear_rate_at(t0 + dt);
+  const double dg = strain_at(t0 + dt) - strain_at(t0);
+  ++steps_;
+  // Barostat: the box height and the particles' z scale by lambda over the step.
+  const double ez = strain_rate_z_;
+  const bool baro = config_.barostat.enabled;
+  const double lambda = baro ? std::exp(ez * dt) : 1.0;
+  if (baro) {
+    // The Lees–Edwards offset grows by L_z dgamma (continuous while L_z changes).
+    Box& box = system_.box;
+    const double lz_mid = 0.5 * (1.0 + lambda) * box.length.z();
+    box.le_offset = std::fmod(box.le_offset + lz_mid * dg, box.length.x());
+    if (box.le_offset < 0.0)
+      box.le_offset += box.length.x();
+    box.length.z() *= lambda;
+  } else {
+    system_.box.set_strain(strain());
+  }
+  const double baro_den = 1.0 / (1.0 + h * ez), baro_num = 1.0 - h * ez;
   const std::size_t n = system_.size();
   const unsigned nt = config_.threads;
   pool_->run([&](unsigned t) {
-    double work = 0.0;
+    double work = 0.0, work_z = 0.0, max2 = 0.0;
+    Vec3* f = forces_[0].data();
+    Vec3* tq = torques_[0].data();
+    const Box& box = system_.box;
     for (std::size_t i = ThreadPool::begin(n, t, nt); i < ThreadPool::begin(n, t + 1, nt); ++i) {
+      Vec3& u = system_.velocity[i];
+      Vec3& w = system_.spin[i];
+      const double hm = h / system_.mass[i], hi = h / system_.inertia[i];
+      const Vec3 old = u;
+      u += hm * f[i];
+      if (baro) { // SLLOD: -eps_dot_z u_z e_z, with the kick's mean u_z (implicit, exact work)
+        u.z() = (old.z() * baro_num + hm * f[i].z()) * baro_den;
+        const double uzm = 0.5 * (old.z() + u.z());
+        work_z -= system_.mass[i] * uzm * uzm * ez * h;
+      }
+      const double uz = 0.5 * (old.z() + u.z());
+      u.x() -= h * rate0 * uz; // SLLOD: -gamma_dot u_z e_x
+      work -= system_.mass[i] * 0.5 * (old.x() + u.x()) * rate0 * uz * h;
+      w += hi * tq[i];
+
+      Vec3& x = system_.position[i];
+      const Vec3 d = u * dt;
+      const double z_mid = x.z() + 0.5 * d.z();
+      x += d;
+      x.x() += z_mid * dg; // streaming velocity gamma_dot z e_x over the step
+      if (baro)
+        x.z() *= lambda; // streaming velocity eps_dot_z z e_z (about the box centre)
+      wrap_near(box, x);
+      Vec3& p = peculiar_displacement_[i];
+      p += d;
+      max2 = std::max(max2, p.squaredNorm());
+
+      Hot& e = hot_[i];
+      e.x = x;
+      e.u = u;
+      e.w = w;
+      e.up = u + hm * f[i];
+      if (baro)
+        e.up.z() -= h * ez * e.up.z();
+      e.up.x() -= h * rate1 * e.up.z();
+      e.wp = w + hi * tq[i];
+      f[i] = Vec3::Zero();
+      tq[i] = Vec3::Zero();
+    }
+    partial_[t].work = work;
+    partial_[t].work_z = work_z;
+    partial_[t].max2 = max2;
+  });
+  double max2 = 0.0;
+  for (unsigned t = 0; t < nt; ++t) {
+    ledger_.work_kinetic += partial_[t].work;
+    ledger_.work_barostat += partial_[t].work_z;
+    max2 = std::max(max2, partial_[t].max2);
+  }
+  max_peculiar_ = std::sqrt(max2);
+}
+
+// The second half kick; with several threads it first sums the per-thread force buffers
+// into buffer 0 in thread order (and clears them for the next evaluation).
+void Simulation::kick() {
+  const double h = 0.5 * config_.dt;
+  const double rate = shear_rate();
+  std::vector<Vec3>& f = forces_[0];
+  std::vector<Vec3>& tq = torques_[0];
+  const std::size_t n = system_.size();
+  const unsigned nt = config_.threads;
+  const double ez = strain_rate_z_;
+  const bool baro = config_.barostat.enabled;
+  const double baro_den = 1.0 / (1.0 + h * ez), baro_num = 1.0 - h * ez;
+  pool_->run([&](unsigned t) {
+    double work = 0.0, work_z = 0.0;
+    for (std::size_t i = ThreadPool::begin(n, t, nt); i < ThreadPool::begin(n, t + 1, nt); ++i) {
+      for (unsigned s = 1; s < nt && table_.first(s) <= i; ++s) {
+        f[i] += forces_[s][i];
+        tq[i] += torques_[s][i];
+        forces_[s][i] = torques_[s][i] = Vec3::Zero();
+      }
       Vec3& u = system_.velocity[i];
       const double m = system_.mass[i];
       const Vec3 old = u;
       u += (h / m) * f[i];
+      if (baro) {
+        u.z() = (old.z() * baro_num + (h / m) * f[i].z()) * baro_den;
+        const double uzm = 0.5 * (old.z() + u.z());
+        work_z -= m * uzm * uzm * ez * h;
+      }
       const double uz = 0.5 * (old.z() + u.z());
       u.x() -= h * rate * uz; // SLLOD: -gamma_dot u_z e_x
       work -= m * 0.5 * (old.x() + u.x()) * rate * uz * h;
       system_.spin[i] += (h / system_.inertia[i]) * tq[i];
     }
-    partial_[t] = work;
+    partial_[t].work = work;
+    partial_[t].work_z = work_z;
   });
-  for (unsigned t = 0; t < nt; ++t)
-    ledger_.work_kinetic += partial_[t];
+  for (unsigned t = 0; t < nt; ++t) {
+    ledger_.work_kinetic += partial_[t].work;
+    ledger_.work_barostat += partial_[t].work_z;
+  }
 }
 
-void Simulation::drift() {
-  const double dt = config_.dt;
-  const double t0 = time();
-  const double dg = strain_at(t0 + dt) - strain_at(t0);
-  const double h = 0.5 * dt, rate = shear_rate_at(t0 + dt);
-  ++steps_;
-  system_.box.set_strain(strain());
-  const std::size_t n = system_.size();
-  const unsigned nt = config_.threads;
-  pool_->run([&](unsigned t) {
-    double max2 = 0.0;
-    for (std::size_t i = ThreadPool::begin(n, t, nt); i < ThreadPool::begin(n, t + 1, nt); ++i) {
-      Vec3& x = system_.position[i];
-      const Vec3 d = system_.velocity[i] * dt;
-      const double z_mid = x.z() + 0.5 * d.z();
-      x += d;
-      x.x() += z_mid * dg; // streaming velocity gamma_dot z e_x over the step
-      system_.box.wrap(x);
-      // Velocities predicted for t + dt with the forces of t (second-order dashpots).
-      predicted_velocity_[i] = system_.velocity[i] + (h / system_.mass[i]) * forces_[0][i];
-      predicted_velocity_[i].x() -= h * rate * predicted_velocity_[i].z();
-      predicted_spin_[i] = system_.spin[i] + (h / system_.inertia[i]) * torques_[0][i];
-      peculiar_displacement_[i] += d;
-      max2 = std::max(max2, peculiar_displacement_[i].squaredNorm());
-    }
-    partial_[t] = max2;
-  });
-  max_peculiar_ = std::sqrt(*std::max_element(partial_.begin(), partial_.end()));
+/// The pair loop's data at a state between steps (construction): velocities are both the
+/// half-step and the predicted ones.
+void Simulation::fill_hot() {
+  for (std::size_t i = 0; i < system_.size(); ++i) {
+    Hot& e = hot_[i];
+    e.x = system_.position[i];
+    e.u = e.up = system_.velocity[i];
+    e.w = e.wp = system_.spin[i];
+  }
+  for (unsigned t = 0; t < config_.threads; ++t) {
+    std::fill(forces_[t].begin(), forces_[t].end(), Vec3::Zero());
+    std::fill(torques_[t].begin(), torques_[t].end(), Vec3::Zero());
+  }
 }
 
 void Simulation::update_neighbours() {
-  if (search_.stale(max_peculiar_, strain()))
+  if (search_.stale(max_peculiar_, strain(), system_.box.length.z()))
     rebuild_list();
 }
 
 void Simulation::rebuild_list() {
-  std::vector<ContactTable::Index> offsets, partners;
-  search_.build(system_, strain(), offsets, partners);
-  table_.replace(std::move(offsets), std::move(partners), config_.threads);
-  peculiar_displacement_.assign(system_.size(), Vec3::Zero());
+  search_.build(system_, strain(), spare_offsets_, spare_partners_);
+  table_.replace(spare_offsets_, spare_partners_, config_.threads);
+  std::fill(peculiar_displacement_.begin(), peculiar_displacement_.end(), Vec3::Zero());
   max_peculiar_ = 0.0;
+  size_touch_buffers();
+  for (std::size_t i = 0; i < system_.size(); ++i) {
+    hot_[i].radius = system_.radius[i];
+    hot_[i].inv_radius = 1.0 / system_.radius[i];
+  }
+}
+
+void Simulation::size_touch_buffers() {
+  std::size_t longest = 0;
+  for (std::size_t i = 0; i < table_.particles(); ++i)
+    longest = std::max(longest, std::size_t(table_.end(i) - table_.begin(i)));
+  for (std::vector<Touch>& t : touch_)
+    if (t.size() < longest + 1)
+      t.resize(longest + 1);
 }
 
 void Simulation::compute_forces(bool accumulate) {
   const double rate = shear_rate();
   const double stream_rate = config_.streaming_in_relative_velocity ? rate : 0.0;
   const unsigned nt = config_.threads;
-  pool_->run([&](unsigned t) { pair_loop(t, stream_rate); });
-  if (nt > 1) {
+  const bool dashpot = config_.contact.tangential_damping != 0.0;
+  pool_->run([&](unsigned t) {
+#if ENDURING_DEM_X86
+    if (avx2_) {
+      pair_loop_avx2(t, stream_rate, strain_rate_z_, dashpot);
+      return;
+    }
+#endif
+    if (dashpot)
+      pair_loop<true>(t, stream_rate, strain_rate_z_);
+    else
+      pair_loop<false>(t, stream_rate, strain_rate_z_);
+  });
+  // With several threads the per-thread buffers are summed (in thread order) by the kick that
+  // follows; outside a step (construction) here.
+  if (nt > 1 && !accumulate) {
     const std::size_t n = system_.size();
-    pool_->run([&](unsigned t) {
-      for (std::size_t i = ThreadPool::begin(n, t, nt); i < ThreadPool::begin(n, t + 1, nt); ++i)
-        for (unsigned s = 1; s < nt && table_.first(s) <= i; ++s) {
-          forces_[0][i] += forces_[s][i];
-          torques_[0][i] += torques_[s][i];
-        }
-    });
+    for (std::size_t i = 0; i < n; ++i)
+      for (unsigned s = 1; s < nt && table_.first(s) <= i; ++s) {
+        forces_[0][i] += forces_[s][i];
+        torques_[0][i] += torques_[s][i];
+        forces_[s][i] = torques_[s][i] = Vec3::Zero();
+      }
   }
   last_ = tallies_[0];
   for (unsigned t = 1; t < nt; ++t)
@@ -256,6 +434,7 @@ void Simulation::compute_forces(bool accumulate) {
   if (accumulate) {
     const double dt = config_.dt;
     ledger_.work_contact += dt * rate * last_.moment(0, 2);
+    ledger_.work_barostat += dt * strain_rate_z_ * last_.moment(2, 2);
     ledger_.dissipated_normal += last_.dissipated_normal;
     ledger_.dissipated_tangential += last_.dissipated_tangential;
     ledger_.dissipated_sliding += last_.dissipated_sliding;
@@ -263,100 +442,225 @@ void Simulation::compute_forces(bool accumulate) {
   }
 }
 
-void Simulation::pair_loop(unsigned thread, double rate) {
-  std::vector<Vec3>& force = forces_[thread];
-  std::vector<Vec3>& torque = torques_[thread];
-  // Thread t writes only to particles >= first(t) (pairs i < j); the sum reads no more.
+namespace {
+
+/// tan(a): the series to a^5 where it equals tan to round-off (|a| < 1e-3: the next term is
+/// 17 a^7 / 315, below 1e-16 a), std::tan beyond.
+inline double tan_small(double a) {
+  if (std::abs(a) < 1e-3) {
+    const double a2 = a * a;
+    return a * (1.0 + a2 * (1.0 / 3.0 + a2 * (2.0 / 15.0)));
+  }
+  return std::tan(a);
+}
+
+} // namespace
+
+// One force evaluation over the pairs of this thread. Per pair: the Lees–Edwards minimum
+// image and the overlap test; per contact: Eq. 8, the tangential spring carried into the new
+// tangent plane (contact_law.hpp, carry_spring), Coulomb slip, forces and torques, the
+// contact's stored state, the tallies. Thread t writes forces only to particles >= first(t).
+template <bool Dashpot>
+ENDURING_DEM_INLINE void Simulation::pair_loop(unsigned thread, double rate, double rate_z) {
+  Vec3* force = forces_[thread].data();
+  Vec3* torque = torques_[thread].data();
   const std::size_t first = table_.first(thread), last = table_.first(thread + 1);
-  std::fill(force.begin() + std::ptrdiff_t(first), force.end(), Vec3::Zero());
-  std::fill(torque.begin() + std::ptrdiff_t(first), torque.end(), Vec3::Zero());
+  // Buffer 0 was cleared by kick_drift, the others by the last kick (or at construction).
   Tally& y = tallies_[thread];
   y = Tally{};
   std::vector<Event>& events = events_[thread];
   events.clear();
 
   const Box& box = system_.box;
-  const std::vector<Vec3>& x = system_.position;
-  const std::vector<Vec3>& u = system_.velocity;
-  const std::vector<Vec3>& w = system_.spin;
-  const std::vector<Vec3>& up = predicted_velocity_;
-  const std::vector<Vec3>& wp = predicted_spin_;
-  const std::vector<double>& radius = system_.radius;
+  const Hot* hot = hot_.data();
   const double now = time();
   const double dt = config_.dt;
+  const double half_dt = 0.5 * dt;
+  const ContactConfig& cc = config_.contact;
+  const double kt_ratio_kn = cc.kt_ratio * cc.kn, mu = cc.mu, eta = cc.tangential_damping;
+  double moment_xz = 0.0, moment_zz = 0.0, dissipated_normal = 0.0, dissipated_tangential = 0.0,
+         dissipated_sliding = 0.0;
+  std::size_t contacts = 0;
 
+  // Locals, so that the stores into the force arrays cannot force reloads.
+  const double lx = box.length.x(), ly = box.length.y(), lz = box.length.z();
+  const double hx = 0.5 * lx, hy = 0.5 * ly, hz = 0.5 * lz, offset = box.le_offset;
+  const ContactTable::Index* partners = table_.partners().data();
+  Touch* touching = touch_[thread].data();
   for (std::size_t i = first; i < last; ++i) {
-    for (ContactTable::Index k = table_.begin(i); k < table_.end(i); ++k) {
-      const std::size_t j = table_.partner(k);
-      ContactState* st = table_.contact(thread, k);
-      const Vec3 d = box.minimum_image_inside(x[j] - x[i]);
-      const double rsum = radius[i] + radius[j];
-      const double r2 = d.squaredNorm();
-      const double r_pair = 2.0 * radius[i] * radius[j] / rsum;
-      if (r2 >= rsum * rsum) {
-        if (st) {
-          ++y.broken;
-          y.dissipated_breakage += 0.5 * tangential_.stiffness(r_pair) * st->spring.squaredNorm();
-          events.push_back({false, ContactTable::Index(i), ContactTable::Index(j), st->birth_time,
-                            now, last_sample(i, j, *st)});
-          table_.close(thread, k);
-        }
-        continue;
+    const Hot a = hot[i];
+    Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
+    // Pass 1 over the partners: minimum image and overlap test, the touching pairs collected
+    // without a branch on the (unpredictable) test; breaks handled here (rare).
+    std::size_t m = 0;
+    const ContactTable::Index k_end = table_.end(i);
+    for (ContactTable::Index k = table_.begin(i); k < k_end; ++k) {
+      const std::size_t j = partners[k];
+      const Hot& b = hot[j];
+      // Box::minimum_image_inside with the box in registers.
+      Vec3 d = b.x - a.x;
+      if (d.z() > hz) {
+        d.z() -= lz;
+        d.x() -= offset;
+      } else if (d.z() < -hz) {
+        d.z() += lz;
+        d.x() += offset;
       }
+      while (d.x() > hx)
+        d.x() -= lx;
+      while (d.x() < -hx)
+        d.x() += lx;
+      if (d.y() > hy)
+        d.y() -= ly;
+      else if (d.y() < -hy)
+        d.y() += ly;
+      const double rsum = a.radius + b.radius;
+      const double r2 = d.squaredNorm();
+      const bool touch = r2 < rsum * rsum;
+      Touch& e = touching[m];
+      e.d = d;
+      e.r2 = r2;
+      e.k = k;
+      e.j = ContactTable::Index(j);
+      m += touch;
+      if (!touch && table_.in_contact(k)) {
+        const StoredContact* st = table_.contact(thread, k);
+        const double inv_rpair = 0.5 * (a.inv_radius + b.inv_radius);
+        ++y.broken;
+        y.dissipated_breakage += 0.5 * kt_ratio_kn * inv_rpair * st->spring.squaredNorm();
+        events.push_back({false, ContactTable::Index(i), ContactTable::Index(j), st->birth_time,
+                          now,
+                          last_sample(i, j, *st, Dashpot ? &table_.force(thread, k) : nullptr)});
+        table_.close(thread, k);
+      }
+    }
+    // Pass 2: the contacts.
+    for (std::size_t c = 0; c < m; ++c) {
+      const Touch& e = touching[c];
+      const std::size_t j = e.j, k = e.k;
+      const Hot& b = hot[j];
+      const Vec3 d = e.d;
+      const double r2 = e.r2;
+      const double rsum = a.radius + b.radius;
+      StoredContact* st = table_.contact(thread, k);
       const double r = std::sqrt(r2);
-      const Vec3 n = d / r;
+      const Vec3 nrm = d * (1.0 / r);
       const double overlap = rsum - r;
-      const double arm_i = radius[i] - 0.5 * overlap;
-      const double arm_j = radius[j] - 0.5 * overlap;
+      const double inv_rpair = 0.5 * (a.inv_radius + b.inv_radius);
+      const double arm_i = a.radius - 0.5 * overlap;
+      const double arm_j = b.radius - 0.5 * overlap;
       // Lab-frame relative velocity of the contact points, b = j relative to a = i: at the
       // half step (displacements, consistent with the drift) and predicted for now (dashpots).
-      const Vec3 arms = arm_i * w[i] + arm_j * w[j];
-      Vec3 v_half = u[j] - u[i] - arms.cross(n);
+      const Vec3 arms = arm_i * a.w + arm_j * b.w;
+      Vec3 v_half = b.u - a.u - arms.cross(nrm);
       v_half.x() += rate * d.z();
-      Vec3 v = up[j] - up[i] - (arm_i * wp[i] + arm_j * wp[j]).cross(n);
+      v_half.z() += rate_z * d.z(); // barostat streaming (0 at constant volume)
+      Vec3 v = b.up - a.up - (arm_i * a.wp + arm_j * b.wp).cross(nrm);
       v.x() += rate * d.z();
-      const double vr = v.dot(n);
-      const Vec3 vt = v - vr * n;
-      const Vec3 ds = (v_half - v_half.dot(n) * n) * dt;
+      v.z() += rate_z * d.z();
+      const double vr = v.dot(nrm);
+      const Vec3 ds = (v_half - v_half.dot(nrm) * nrm) * dt;
+      const double kt = kt_ratio_kn * inv_rpair;
 
+      // Eq. 8, linear or Hertz, dashpot, optional clipping of tension.
+      const NormalForce fn = normal_.with_inverse_radius(overlap, vr, inv_rpair);
+
+      // The stored spring carried into the current tangent plane with its length kept, turned
+      // by the pair's spin about the normal (contact_law.hpp, carry_spring).
       Vec3 s_old = Vec3::Zero(), f_old = Vec3::Zero();
       if (st) {
-        const double twist = 0.5 * dt * (w[i] + w[j]).dot(n);
-        s_old = carry_spring(st->spring, n, twist);
-        f_old = carry_spring(st->ft, n, twist);
+        const double tw = tan_small(half_dt * (a.w + b.w).dot(nrm));
+        s_old = carry_spring_tan(st->spring, nrm, tw);
+        f_old = Dashpot ? carry_spring_tan(table_.force(thread, k), nrm, tw) : Vec3(kt * s_old);
       } else {
         st = &table_.open(thread, k);
         st->birth_time = now;
         ++y.formed;
-        events.push_back({true, ContactTable::Index(i), ContactTable::Index(j), now, now, {}});
+        if (!initial_evaluation_)
+          events.push_back({true, ContactTable::Index(i), ContactTable::Index(j), now, now, {}});
       }
-      const NormalForce fn = normal_(overlap, vr, r_pair); // Eq. 8
-      const TangentialForce ft = tangential_(s_old, f_old, ds, vt, std::abs(fn.total), r_pair);
-      const Vec3 f = -fn.total * n + ft.force; // on i from j
+      // Tangential spring with Coulomb slip (TangentialLaw, inlined).
+      Vec3 spring = s_old + ds;
+      Vec3 ft = kt * spring;
+      Vec3 vt = Vec3::Zero();
+      if (Dashpot) {
+        vt = v - vr * nrm;
+        ft += eta * vt;
+      }
+      // Coulomb slip: scale the force to mu |F_n| and reset the spring so that it (with the
+      // dashpot) gives the capped force.
+      const double limit = mu * std::abs(fn.total);
+      const double f2 = ft.squaredNorm();
+      const double e_old = 0.5 * kt * s_old.squaredNorm();
+      if (f2 > limit * limit) {
+        ft *= limit / std::sqrt(f2);
+        spring = Dashpot ? Vec3((ft - eta * vt) * (1.0 / kt)) : Vec3(ft * (1.0 / kt));
+        dissipated_sliding +=
+            0.5 * (f_old + ft).dot(ds) - (0.5 * kt * spring.squaredNorm() - e_old);
+      } else {
+        // Work of the force over ds (trapezoidal) minus the stored change: zero up to
+        // round-off for a sticking spring without dashpot.
+        dissipated_tangential +=
+            0.5 * (f_old + ft).dot(ds) - (0.5 * kt * spring.squaredNorm() - e_old);
+      }
+      const Vec3 f = -fn.total * nrm + ft; // on i from j
 
-      force[i] += f;
+      fi += f;
       force[j] -= f;
-      const Vec3 nf = n.cross(f);
-      torque[i] += arm_i * nf;
+      const Vec3 nf = nrm.cross(f);
+      ti += arm_i * nf;
       torque[j] += arm_j * nf;
 
-      st->spring = ft.spring;
-      st->fn_spring = fn.spring;
+      st->spring = spring;
       st->fn_dashpot = fn.dashpot;
-      st->fn_total = fn.total;
-      st->ft = ft.force;
       st->branch = d;
+      if (Dashpot)
+        table_.force(thread, k) = ft;
 
-      y.moment += f * d.transpose();
-      ++y.contacts;
-      y.elastic_normal += fn.elastic_energy;
-      y.elastic_tangential += ft.elastic_energy;
+      moment_xz += f.x() * d.z();
+      moment_zz += f.z() * d.z();
+      ++contacts;
       // Normal power not stored in the spring: (F_spring - F_used) v_r (= R_e v_r^2 unclipped).
-      y.dissipated_normal += (fn.spring - fn.total) * vr * dt;
-      y.dissipated_tangential += ft.dissipated_dashpot;
-      y.dissipated_sliding += ft.dissipated_sliding;
+      dissipated_normal += (fn.spring - fn.total) * vr * dt;
     }
+    force[i] += fi;
+    torque[i] += ti;
   }
+  y.moment(0, 2) = moment_xz;
+  y.moment(2, 2) = moment_zz;
+  y.contacts = contacts;
+  y.dissipated_normal = dissipated_normal;
+  y.dissipated_tangential = dissipated_tangential;
+  y.dissipated_sliding = dissipated_sliding;
+}
+
+#if ENDURING_DEM_X86
+// The same loop compiled for AVX2 (3-operand instructions, more registers in use), chosen at
+// run time where the processor has it.
+__attribute__((target("avx2,fma"))) void Simulation::pair_loop_avx2(unsigned thread, double rate,
+                                                                    double rate_z, bool dashpot) {
+  if (dashpot)
+    pair_loop<true>(thread, rate, rate_z);
+  else
+    pair_loop<false>(thread, rate, rate_z);
+}
+#endif
+
+Simulation::Tally Simulation::contact_sums() const {
+  Tally y = last_;
+  y.moment = Mat3::Zero();
+  y.elastic_normal = y.elastic_tangential = 0.0;
+  const double hertz = config_.contact.exponent != 1.0;
+  table_.for_each_active([&](std::size_t i, std::size_t j, const StoredContact& st,
+                             const Vec3* ft) {
+    const ContactSample c = last_sample(i, j, st, ft);
+    y.moment += c.force * c.branch.transpose();
+    y.elastic_normal += (hertz ? 0.4 : 0.5) * c.fn_spring * c.overlap;
+    const double inv_rpair = 0.5 * (hot_[i].inv_radius + hot_[j].inv_radius);
+    y.elastic_tangential +=
+        0.5 * config_.contact.kt_ratio * config_.contact.kn * inv_rpair * st.spring.squaredNorm();
+  });
+  return y;
 }
 
 void Simulation::perturb() {
@@ -389,6 +693,13 @@ void Simulation::perturb() {
 }
 
 void Simulation::notify_observers() {
+  if (!initial_formed_.empty()) {
+    const double t0 = double(steps_ - 1) * config_.dt;
+    for (const auto& [i, j] : initial_formed_)
+      for (ContactObserver* o : observers_)
+        o->formed(i, j, t0, t0);
+    std::vector<std::pair<ContactTable::Index, ContactTable::Index>>().swap(initial_formed_);
+  }
   for (const Event& e : pending_)
     for (ContactObserver* o : observers_) {
       if (e.formed)
@@ -397,6 +708,8 @@ void Simulation::notify_observers() {
         o->broken_with_state(e.last, e.time);
     }
   pending_.clear();
+  if (pending_.capacity() > 4096) // after a burst: give the memory back
+    std::vector<Event>().swap(pending_);
 }
 
 Observables Simulation::observables() const {
@@ -406,25 +719,51 @@ Observables Simulation::observables() const {
   o.shear_rate = shear_rate();
   o.volume = system_.box.volume();
   o.particles = system_.size();
+  const Tally y = contact_sums();
   o.contacts = last_.contacts;
   o.coordination = o.particles ? 2.0 * double(o.contacts) / double(o.particles) : 0.0;
   o.stress.time = o.time;
-  o.stress.contact = last_.moment / o.volume;
+  o.stress.contact = y.moment / o.volume;
   for (std::size_t i = 0; i < system_.size(); ++i) {
     const Vec3& u = system_.velocity[i];
     o.stress.kinetic += kinetic_stress(system_.mass[i], u, o.volume);
     o.kinetic_translational += 0.5 * system_.mass[i] * u.squaredNorm();
     o.kinetic_rotational += 0.5 * system_.inertia[i] * system_.spin[i].squaredNorm();
   }
-  o.elastic_normal = last_.elastic_normal;
-  o.elastic_tangential = last_.elastic_tangential;
+  o.elastic_normal = y.elastic_normal;
+  o.elastic_tangential = y.elastic_tangential;
   o.ledger = ledger_;
   o.formed = formed_;
   o.broken = broken_;
   return o;
 }
 
-ContactSample Simulation::last_sample(std::size_t i, std::size_t j, const ContactState& st) const {
+ContactState Simulation::full_state(std::size_t i, std::size_t j, const StoredContact& st,
+                                    const Vec3* ft) const {
+  ContactState c;
+  c.birth_time = st.birth_time;
+  c.spring = st.spring;
+  c.branch = st.branch;
+  c.fn_dashpot = st.fn_dashpot;
+  const double inv_rpair = 0.5 * (hot_[i].inv_radius + hot_[j].inv_radius);
+  const double overlap = system_.radius[i] + system_.radius[j] - st.branch.norm();
+  c.fn_spring = normal_.with_inverse_radius(overlap, 0.0, inv_rpair).spring;
+  c.fn_total = normal_.total(c.fn_spring, c.fn_dashpot);
+  c.ft = ft ? *ft : Vec3(config_.contact.kt_ratio * config_.contact.kn * inv_rpair * st.spring);
+  return c;
+}
+
+std::optional<ContactState> Simulation::contact_state(std::size_t i, std::size_t j) const {
+  const StoredContact* st = table_.find(i, j);
+  if (!st)
+    return std::nullopt;
+  return i < j ? full_state(i, j, *st, table_.find_force(i, j))
+               : full_state(j, i, *st, table_.find_force(i, j));
+}
+
+ContactSample Simulation::last_sample(std::size_t i, std::size_t j, const StoredContact& stored,
+                                      const Vec3* ft) const {
+  const ContactState st = full_state(i, j, stored, ft);
   ContactSample c;
   c.i = i;
   c.j = j;
@@ -445,9 +784,8 @@ ContactSample Simulation::last_sample(std::size_t i, std::size_t j, const Contac
 void Simulation::sample_contacts(ContactObserver& observer) const {
   // Between steps the positions are those of the last force evaluation, so each contact's
   // stored state describes it now.
-  table_.for_each_active([&](std::size_t i, std::size_t j, const ContactState& st) {
-    observer.sample(last_sample(i, j, st));
-  });
+  table_.for_each_active([&](std::size_t i, std::size_t j, const StoredContact& st,
+                             const Vec3* ft) { observer.sample(last_sample(i, j, st, ft)); });
 }
 
 } // namespace enduring::dem

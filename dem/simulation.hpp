@@ -10,25 +10,37 @@
 // relative velocity u_b - u_a + gamma_dot dz e_x (dz from the Lees–Edwards minimum image).
 //
 // One step (Simulation::step) is the sequence
-//   half_kick      u += dt/2 (F/m - gamma_dot u_z e_x),  omega += dt/2 T/I
-//   drift          x += u dt + z_mid (strain(t+dt) - strain(t)) e_x, offset, wrap
+//   (barostat)     eps_dot_z from sigma_zz now, if Config::barostat is on
+//   kick_drift     one fused pass: u += dt/2 (F/m - gamma_dot u_z e_x), omega += dt/2 T/I;
+//                  x += u dt + z_mid (strain(t+dt) - strain(t)) e_x, (z *= exp(eps_dot_z dt)),
+//                  wrap; the velocities predicted for t + dt; the pair loop's particle data;
+//                  force buffer 0 cleared
 //   update_neighbours  rebuild the Verlet list if a pair may have come into contact
 //   compute_forces the pair loop: contact laws, contact table, tallies, events. Springs grow
 //                  with the half-step velocities (as the positions do); dashpots use
 //                  velocities predicted for the evaluation time, u + dt/2 F_old/m, so that
 //                  damping and its dissipation are second order in dt
-//   half_kick
+//   kick           (sums the per-thread force buffers first), second half kick
 //   perturb        random kicks, during perturb segments of the schedule only
 //   notify_observers   formation/breakage events to the ContactObservers
 //
 // Data layout: System holds structure-of-arrays particle data indexed by particle id (never
-// reordered). ContactTable is the Verlet list in CSR form (pairs i < j) with a slot per pair
-// pointing to the contact history (birth time, tangential spring, last forces) in compact
-// per-thread pools. With n threads the pair loop is split into n contiguous ranges of i of
-// about equal pair counts (the table's ranges); each thread writes forces and torques into its
-// own buffer, and the buffers are summed in thread order, so a run is bitwise reproducible for
-// a given thread count (and continues bit-identically from a Checkpoint). Events are collected
-// per thread and delivered in order of (i, j), which does not depend on the thread count.
+// reordered). The pair loop reads a per-particle record of two cache lines (Hot: position,
+// radius, half-step and predicted velocities and spins) written by kick_drift. ContactTable is
+// the Verlet list in CSR form (pairs i < j, partners sorted) with a slot per pair pointing to
+// the contact history (StoredContact, 64 bytes: birth time, spring, branch, dashpot force) in
+// per-thread pools that stay in place across rebuilds. For each particle the loop first tests
+// all partners for overlap and collects the touching ones (no unpredictable branch), then
+// evaluates those contacts; the tangential spring is carried without trigonometry
+// (carry_spring_tan). On x86-64 processors with AVX2 and FMA the loop runs in a copy compiled
+// for them (chosen at start-up; the results are bitwise reproducible on a given machine).
+// With n threads the pair loop is split into n contiguous ranges of i of about equal pair
+// counts; each thread writes forces and torques into its own buffer, and the buffers are
+// summed in thread order, so a run is bitwise reproducible for a given thread count (and
+// continues bit-identically from a Checkpoint). Events are collected per thread and delivered
+// in order of (i, j), which does not depend on the thread count. The full contact moment and
+// the elastic energies are summed from the stored contacts when observables() asks; the loop
+// sums only the xz and zz moments the ledger and the barostat need every step.
 //
 // Torques use the contact point at the middle of the overlap, arm R_a - Delta/2 from a and
 // R_b - Delta/2 from b: both particles see the force at the same point, so the total (orbital
@@ -48,9 +60,19 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
+
+#if defined(__GNUC__) && defined(__x86_64__)
+#define ENDURING_DEM_X86 1
+#define ENDURING_DEM_INLINE inline __attribute__((always_inline))
+#else
+#define ENDURING_DEM_X86 0
+#define ENDURING_DEM_INLINE inline
+#endif
 
 namespace enduring::dem {
 
@@ -116,6 +138,8 @@ public:
   void set_spin(std::size_t i, const Vec3& omega) { system_.spin.at(i) = omega; }
 
   Observables observables() const;
+  /// The contact of particles i and j (either order) at the last evaluation, if they touch.
+  std::optional<ContactState> contact_state(std::size_t i, std::size_t j) const;
   /// Calls observer.sample for every current contact, in order of (i, j).
   void sample_contacts(ContactObserver& observer) const;
   /// Registers an observer for formation/breakage events (not owned; must outlive the run).
@@ -129,10 +153,36 @@ private:
     ContactSample last; ///< a break: the contact at its last evaluation in contact
   };
 
+  /// The pair loop's per-particle data, written by the first pass of a step: position and
+  /// 1/radius, the half-step velocity and spin (spring increments, consistent with the drift)
+  /// and the velocity and spin predicted for the evaluation time (dashpots). Two cache lines.
+  struct alignas(64) Hot {
+    Vec3 x;
+    double inv_radius;
+    Vec3 u;
+    double radius;
+    Vec3 w, up, wp;
+    double pad;
+  };
+  /// A touching pair found by the first pass over a particle's partners.
+  struct Touch {
+    Vec3 d;
+    double r2;
+    ContactTable::Index k, j;
+  };
+  /// Per-thread sums of the particle passes.
+  struct alignas(64) Partial {
+    double work = 0.0, max2 = 0.0, work_z = 0.0; ///< work_z: the barostat's SLLOD term
+  };
+
+  /// The full state of contact (i < j) from what the table keeps.
+  ContactState full_state(std::size_t i, std::size_t j, const StoredContact& st,
+                          const Vec3* ft) const;
   /// The observers' view of contact (i, j) from its stored state.
-  ContactSample last_sample(std::size_t i, std::size_t j, const ContactState& st) const;
-  void half_kick();
-  void drift();
+  ContactSample last_sample(std::size_t i, std::size_t j, const StoredContact& st,
+                            const Vec3* ft) const;
+  void kick_drift();
+  void kick();
   void update_neighbours();
   void compute_forces(bool accumulate);
   void perturb();
@@ -140,9 +190,22 @@ private:
 
   void rebuild_list();
   void allocate_buffers();
-  void pair_loop(unsigned thread, double rate);
+  void fill_hot();
+  void size_touch_buffers();
+  template <bool Dashpot>
+  ENDURING_DEM_INLINE void pair_loop(unsigned thread, double rate, double rate_z);
+#if ENDURING_DEM_X86
+  __attribute__((target("avx2,fma"))) void pair_loop_avx2(unsigned thread, double rate,
+                                                          double rate_z, bool dashpot);
+  bool avx2_ = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+#endif
+  double barostat_rate() const;
   double shear_rate_at(double t) const;
   double strain_at(double t) const;
+  /// The last evaluation's tally with the full moment and the elastic energies, summed over
+  /// the stored contact states in order of (i, j) (the pair loop sums only what each step
+  /// needs).
+  Tally contact_sums() const;
 
   Config config_;
   System system_;
@@ -153,17 +216,22 @@ private:
   std::unique_ptr<ThreadPool> pool_;
 
   std::uint64_t steps_ = 0;
+  double strain_rate_z_ = 0.0; ///< the barostat's eps_dot_z during the current step
   std::vector<std::vector<Vec3>> forces_, torques_; ///< per thread; [0] holds the sum
   std::vector<Tally> tallies_;
   std::vector<std::vector<Event>> events_;
-  std::vector<Vec3> predicted_velocity_, predicted_spin_; ///< at the force evaluation time
-  std::vector<Vec3> peculiar_displacement_;               ///< since the last list build
-  double max_peculiar_ = 0.0;                             ///< largest |peculiar_displacement_|
-  std::vector<double> partial_; ///< per-thread partial sums, added in order
-  Tally last_;                  ///< the last evaluation, summed over threads
+  std::vector<Hot> hot_;
+  std::vector<ContactTable::Index> spare_offsets_, spare_partners_; ///< the next list's storage
+  std::vector<std::vector<Touch>> touch_;   ///< per thread, as long as the longest partner list
+  std::vector<Vec3> peculiar_displacement_; ///< since the last list build
+  double max_peculiar_ = 0.0;               ///< largest |peculiar_displacement_|
+  std::vector<Partial> partial_;            ///< per-thread partial sums, added in order
+  Tally last_; ///< the last evaluation, summed over threads (moment: xz and zz only)
   EnergyLedger ledger_;
   std::uint64_t formed_ = 0, broken_ = 0;
   std::vector<Event> pending_;
+  bool initial_evaluation_ = false;
+  std::vector<std::pair<ContactTable::Index, ContactTable::Index>> initial_formed_; ///< at t = 0
   std::vector<ContactObserver*> observers_;
   std::mt19937_64 rng_; ///< random kicks
 };

@@ -63,8 +63,9 @@ void write_checkpoint(const std::string& file, const std::string& resolved,
   e.write("force", flatten(c.force));
   e.write("torque", flatten(c.torque));
   e.write("peculiar_displacement", flatten(c.peculiar_displacement));
-  e.attr("neighbours", std::vector<double>{c.neighbours.r_max, c.neighbours.strain_at_build,
-                                           double(c.neighbours.builds)});
+  e.attr("neighbours",
+         std::vector<double>{c.neighbours.r_max, c.neighbours.strain_at_build,
+                             double(c.neighbours.builds), c.neighbours.height_at_build});
   const auto& y = c.last;
   std::vector<double> moment(9);
   for (int a = 0; a < 3; ++a)
@@ -76,9 +77,10 @@ void write_checkpoint(const std::string& file, const std::string& resolved,
                              y.dissipated_normal, y.dissipated_tangential, y.dissipated_sliding,
                              y.dissipated_breakage, double(y.formed), double(y.broken)});
   const EnergyLedger& l = c.ledger;
-  e.attr("ledger", std::vector<double>{l.work_contact, l.work_kinetic, l.work_perturbation,
-                                       l.dissipated_normal, l.dissipated_tangential,
-                                       l.dissipated_sliding, l.dissipated_breakage});
+  e.attr("ledger",
+         std::vector<double>{l.work_contact, l.work_kinetic, l.work_perturbation,
+                             l.dissipated_normal, l.dissipated_tangential, l.dissipated_sliding,
+                             l.dissipated_breakage, l.work_barostat});
   e.attr("formed", static_cast<std::int64_t>(c.formed));
   e.attr("broken", static_cast<std::int64_t>(c.broken));
   h5::Location dr = f.group("driver");
@@ -155,6 +157,8 @@ LoadedCheckpoint read_checkpoint_file(const std::string& file) {
   c.neighbours.r_max = nb[0];
   c.neighbours.strain_at_build = nb[1];
   c.neighbours.builds = std::size_t(nb[2]);
+  if (nb.size() > 3) // the box height at the build (barostat runs)
+    c.neighbours.height_at_build = nb[3];
   const auto m = e.attr_vector("tally_moment");
   for (int a = 0; a < 3; ++a)
     for (int b = 0; b < 3; ++b)
@@ -171,6 +175,8 @@ LoadedCheckpoint read_checkpoint_file(const std::string& file) {
   c.last.broken = std::uint64_t(y[8]);
   const auto l = e.attr_vector("ledger");
   c.ledger = EnergyLedger{l[0], l[1], l[2], l[3], l[4], l[5], l[6]};
+  if (l.size() > 7)
+    c.ledger.work_barostat = l[7];
   c.formed = std::uint64_t(e.attr_int("formed"));
   c.broken = std::uint64_t(e.attr_int("broken"));
   const h5::Location dr = f.open_group("driver");

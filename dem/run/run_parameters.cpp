@@ -89,6 +89,16 @@ void declare_run_parameters(params::Registry& r) {
             "Interior edges of the age partition (bins [0, a_1, ..., inf)) of the spectrum.");
   r.leave();
 
+  r.enter("Barostat");
+  r.declare("Enabled", "false", P::Bool(),
+            "Constant normal stress in z instead of constant volume (dilation studies): the box "
+            "height follows a first-order barostat, the particles' z rescaled affinely.");
+  r.declare("Target normal stress", "-100", P::Double(-1e300, 0),
+            "Target sigma_zz, tension positive (a compressive target is negative).");
+  r.declare("Relaxation time", "1", P::Double(1e-12),
+            "tau_b: the box strains in z at clamp((target - sigma_zz)/|target|, -1, 1)/tau_b.");
+  r.leave();
+
   r.enter("Negative control");
   r.declare("Flip dashpot sign", "false", P::Bool(),
             "Wrong physics on purpose, for tests that must fail: the normal dashpot of Eq. 8 "
@@ -179,6 +189,12 @@ RunSpec read_run_parameters(const params::Registry& r) {
   c.tangential_damping = r.get_double("Contact/Tangential damping");
   c.dashpot_sign = r.get_bool("Negative control/Flip dashpot sign") ? -1.0 : 1.0;
   s.config.streaming_in_relative_velocity = !r.get_bool("Negative control/Drop streaming term");
+  s.config.barostat.enabled = r.get_bool("Barostat/Enabled");
+  s.config.barostat.target_szz = r.get_double("Barostat/Target normal stress");
+  s.config.barostat.relaxation_time = r.get_double("Barostat/Relaxation time");
+  if (s.config.barostat.enabled && !(s.config.barostat.target_szz < 0.0))
+    throw InputError("Barostat/Target normal stress", str(s.config.barostat.target_szz),
+                     "a negative number (compressive sigma_zz, tension-positive convention)");
 
   s.config.shear = params::read_schedule(r);
   if (s.config.shear.quantity() != DrivenQuantity::shear_rate)

@@ -3,6 +3,7 @@ add_executable(test_dem
   test_collision.cpp
   test_contact_law.cpp
   test_energy.cpp
+  test_barostat.cpp
   test_kinematics.cpp
   test_preparation.cpp)
 target_link_libraries(test_dem PRIVATE enduring::dem GTest::gtest_main enduring_warnings)

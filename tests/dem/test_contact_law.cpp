@@ -103,7 +103,7 @@ double rotate_pair(double spin_about_normal, const Vec3& extra, double t_end, Ve
     }
     sim.step();
   }
-  const ContactState* st = sim.contacts().find(0, 1);
+  const StoredContact* st = sim.contacts().find(0, 1);
   EXPECT_TRUE(st != nullptr);
   *s_out = st->spring;
   return sim.time() - t0;
@@ -149,8 +149,8 @@ TEST(ContactTable, ContactSurvivesBoundaryCrossingsAndRebuilds) {
   ASSERT_EQ(sim.contacts().active(), 2u);
   for (int k = 0; k < 20000; ++k) // up 4 units in t = 2
     sim.step();
-  const ContactState* cross = sim.contacts().find(0, 1);
-  const ContactState* inner = sim.contacts().find(2, 3);
+  const std::optional<ContactState> cross = sim.contact_state(0, 1);
+  const std::optional<ContactState> inner = sim.contact_state(2, 3);
   ASSERT_TRUE(cross && inner);
   EXPECT_EQ(cross->birth_time, 0.0);
   EXPECT_GT(sim.neighbours().builds(), 3u);

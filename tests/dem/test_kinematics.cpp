@@ -269,7 +269,7 @@ TEST(Neighbours, NoContactMissedUnderFastShear) {
         const double rs = st.radius[i] + st.radius[j];
         if (st.box.minimum_image(st.position[j] - st.position[i]).squaredNorm() < rs * rs) {
           ++overlapping;
-          const ContactState* c = sim.contacts().find(i, j);
+          const StoredContact* c = sim.contacts().find(i, j);
           ASSERT_TRUE(c != nullptr) << "pair " << i << "-" << j << " at step " << k;
         }
       }
