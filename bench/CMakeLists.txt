@@ -4,3 +4,7 @@
 add_executable(law_bench law_bench.cpp)
 target_link_libraries(law_bench PRIVATE enduring::coupling benchmark::benchmark_main enduring_warnings)
 # `enduring bench dem` is part of the enduring program (bench/dem_bench.cpp, linked there).
+# `enduring bench fem`: the Couette cell with the age-spectrum law (issue #6); runs its parts as
+# child processes, the 2-rank part under mpirun.
+add_executable(fem_bench fem_bench.cpp)
+target_link_libraries(fem_bench PRIVATE enduring::fem enduring_dealii enduring_warnings)

@@ -1,36 +1,90 @@
 #include "fem/age_spectrum_material.hpp"
 
 #include <sstream>
+#include <stdexcept>
 #include <utility>
 
 namespace enduring::fem {
 
 namespace {
 
+// One law state per point, with its stress cached so that stress() does not sum the cohorts
+// again. The trial lives in the material's scratch (shared by all points): commit() accepts it
+// only if the last step() of the material was on this state.
 struct AgeSpectrumState final : MaterialState {
-  law::State committed, trial;
-  law::State probe; // scratch for the spin differences (keeps its capacity)
-  Mat3 committed_stress = Mat3::Zero(), trial_stress = Mat3::Zero();
+  law::State committed;
+  Mat3 committed_stress = Mat3::Zero();
+  const law::Law* law = nullptr;
+  AgeSpectrumMaterial::Scratch* scratch = nullptr;
   void commit() override {
-    committed = trial;
-    committed_stress = trial_stress;
+    if (scratch->owner != this)
+      throw std::logic_error("AgeSpectrumMaterial: commit() without a step() of this state (the "
+                             "trial is shared: commit right after the step, or use advance())");
+    committed = scratch->trial;
+    committed_stress = scratch->trial_stress;
+    scratch->owner = nullptr;
   }
   void revert() override {
-    trial = committed;
-    trial_stress = committed_stress;
+    if (scratch->owner == this)
+      scratch->owner = nullptr;
   }
   Mat3 stress() const override { return committed_stress; }
+
+  // Layout: cohort count, then per cohort n, age, age_lo, age_hi, S (9), R (9); flow frame
+  // (9), F (9), time. Everything the law reads, bit for bit.
+  static constexpr std::size_t per_cohort = 22, fixed = 19;
+  void save(std::vector<double>& out) const override {
+    const law::State& s = committed;
+    out.push_back(static_cast<double>(s.cohorts.size()));
+    for (const law::Cohort& c : s.cohorts) {
+      out.insert(out.end(), {c.n, c.age, c.age_lo, c.age_hi});
+      out.insert(out.end(), c.S.data(), c.S.data() + 9);
+      out.insert(out.end(), c.R.data(), c.R.data() + 9);
+    }
+    out.insert(out.end(), s.flow_frame.data(), s.flow_frame.data() + 9);
+    out.insert(out.end(), s.F.data(), s.F.data() + 9);
+    out.push_back(s.time);
+  }
+  const double* restore(const double* in, const double* end) override {
+    if (end - in < 1)
+      throw std::runtime_error("AgeSpectrumMaterial: checkpoint data too short");
+    const auto n = static_cast<std::size_t>(*in++);
+    if (static_cast<std::size_t>(end - in) < n * per_cohort + fixed)
+      throw std::runtime_error("AgeSpectrumMaterial: checkpoint data too short");
+    law::State& s = committed;
+    s.cohorts.resize(n);
+    for (law::Cohort& c : s.cohorts) {
+      c.n = in[0];
+      c.age = in[1];
+      c.age_lo = in[2];
+      c.age_hi = in[3];
+      c.S = Eigen::Map<const Mat3>(in + 4);
+      c.R = Eigen::Map<const Mat3>(in + 13);
+      in += per_cohort;
+    }
+    s.flow_frame = Eigen::Map<const Mat3>(in);
+    s.F = Eigen::Map<const Mat3>(in + 9);
+    s.time = in[18];
+    committed_stress = law->stress(committed);
+    revert();
+    return in + fixed;
+  }
+  std::size_t bytes() const override {
+    return sizeof(*this) + committed.cohorts.capacity() * sizeof(law::Cohort);
+  }
 };
 
 } // namespace
 
 AgeSpectrumMaterial::AgeSpectrumMaterial(law::Parameters p)
     : law_(std::move(p)), initial_(law_.initial_state()) {
+  scratch_.trial = scratch_.probe = law_.initial_state();
   initial_.flow_frame = couette_flow_frame();
 }
 
 AgeSpectrumMaterial::AgeSpectrumMaterial(law::Parameters p, law::State initial)
     : law_(std::move(p)), initial_(std::move(initial)) {
+  scratch_.trial = scratch_.probe = law_.initial_state();
   initial_.flow_frame = couette_flow_frame();
 }
 
@@ -44,8 +98,10 @@ Mat3 AgeSpectrumMaterial::couette_flow_frame() {
 
 std::unique_ptr<MaterialState> AgeSpectrumMaterial::create_state() const {
   auto s = std::make_unique<AgeSpectrumState>();
-  s->committed = s->trial = s->probe = initial_;
-  s->committed_stress = s->trial_stress = law_.stress(initial_);
+  s->law = &law_;
+  s->scratch = &scratch_;
+  s->committed = initial_;
+  s->committed_stress = law_.stress(initial_);
   return s;
 }
 
@@ -53,11 +109,13 @@ MaterialResponse AgeSpectrumMaterial::step(MaterialState& state, const Mat3& L, 
                                            bool perturbed) const {
   auto& s = static_cast<AgeSpectrumState&>(state);
   law::Mat6 dsigma_dD;
-  s.trial = s.committed;
-  law_.step(s.trial, L, dt, perturbed, &dsigma_dD);
+  law::State& trial = scratch_.trial;
+  trial = s.committed;
+  law_.step(trial, L, dt, perturbed, &dsigma_dD);
   MaterialResponse r;
-  r.stress = law_.stress(s.trial);
-  s.trial_stress = r.stress;
+  r.stress = law_.stress(trial);
+  scratch_.trial_stress = r.stress;
+  scratch_.owner = &s;
   // d sigma / d L_kl = d sigma/dD : sym(E_kl) + d sigma/dW : skew(E_kl).
   for (int k = 0; k < 3; ++k)
     for (int l = 0; l < 3; ++l) {
@@ -73,9 +131,10 @@ MaterialResponse AgeSpectrumMaterial::step(MaterialState& state, const Mat3& L, 
       Mat3 A = Mat3::Zero(); // W -> W + h A with A = E_kl - E_lk, D unchanged
       A(k, l) = 1.0;
       A(l, k) = -1.0;
-      s.probe = s.committed;
-      law_.step(s.probe, L + h * A, dt, perturbed);
-      const Mat3 dsigma_dA = (law_.stress(s.probe) - r.stress) / h;
+      law::State& probe = scratch_.probe;
+      probe = s.committed;
+      law_.step(probe, L + h * A, dt, perturbed);
+      const Mat3 dsigma_dA = (law_.stress(probe) - r.stress) / h;
       // skew(E_kl) = A / 2, skew(E_lk) = -A / 2.
       for (int i = 0; i < 9; ++i) {
         r.tangent(i, 3 * k + l) += 0.5 * dsigma_dA(i / 3, i % 3);
@@ -83,6 +142,22 @@ MaterialResponse AgeSpectrumMaterial::step(MaterialState& state, const Mat3& L, 
       }
     }
   return r;
+}
+
+Mat3 AgeSpectrumMaterial::advance(MaterialState& state, const Mat3& L, double dt,
+                                  bool perturbed) const {
+  auto& s = static_cast<AgeSpectrumState&>(state);
+  if (scratch_.owner == &s)
+    scratch_.owner = nullptr;
+  law_.step(s.committed, L, dt, perturbed);
+  s.committed_stress = law_.stress(s.committed);
+  return s.committed_stress;
+}
+
+std::size_t AgeSpectrumMaterial::shared_bytes() const {
+  return sizeof(*this) + (initial_.cohorts.capacity() + scratch_.trial.cohorts.capacity() +
+                          scratch_.probe.cohorts.capacity()) *
+                             sizeof(law::Cohort);
 }
 
 std::string AgeSpectrumMaterial::describe() const {

@@ -7,6 +7,10 @@
 // directions of the azimuthal shear d u_theta / dr. (Where d u_theta / dz is not small, near a
 // no-slip bottom, the gradient direction tilts towards e_z; the birth frame stays this one.)
 //
+// Memory: each point stores one law state (its committed cohorts) and its stress; the trial of
+// a Newton iteration and the probes of the tangent live in scratch shared by all points, and the
+// cell commits a converged step with advance() (one law step in place, no tangent).
+//
 // Tangent: the law gives d sigma / d D at fixed W (Mandel 6x6); the spin part d sigma / d W,
 // which the Jaumann rotation makes non-zero in shear, is added by forward differences in the
 // three spin directions (rotation-angle increment 1e-8), so Newton keeps its convergence rate.
@@ -29,12 +33,25 @@ public:
   std::unique_ptr<MaterialState> create_state() const override;
   MaterialResponse step(MaterialState& state, const Mat3& L, double dt,
                         bool perturbed) const override;
+  /// In place on the committed state: one law step, no tangent.
+  Mat3 advance(MaterialState& state, const Mat3& L, double dt, bool perturbed) const override;
   std::string describe() const override;
   const law::Law& law() const { return law_; }
+  /// Memory held once per material (the law's tables and the scratch states), in bytes.
+  std::size_t shared_bytes() const;
+
+  /// What all points share: the trial of the last step() and the spin-difference probe.
+  struct Scratch {
+    law::State trial, probe;
+    Mat3 trial_stress = Mat3::Zero();
+    const MaterialState* owner = nullptr; ///< whose trial `trial` is
+  };
 
 private:
   law::Law law_;
   law::State initial_;
+  /// One cell per rank, one thread: the points take turns.
+  mutable Scratch scratch_;
 };
 
 } // namespace enduring::fem

@@ -26,8 +26,11 @@
 #include <deal.II/numerics/vector_tools.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstring>
 #include <fstream>
+#include <limits>
 #include <stdexcept>
 
 namespace enduring::fem {
@@ -86,14 +89,103 @@ struct CouetteCell::Impl {
   Impl(MPI_Comm c, const CellParameters& prm, std::shared_ptr<const Material> m)
       : comm(c), p(prm), material(std::move(m)), tria(c), fe(prm.degree), fe_stress(prm.degree - 1),
         dof(tria), quad(prm.degree + 1), face_quad(prm.degree + 1), outer(prm.outer) {
-    make_mesh();
+    make_coarse_mesh();
+    refine_mesh();
     setup_system();
     setup_quadrature_point_history();
   }
 
+  // Restart: the same coarse mesh, then p4est's refinement and partition from the files, then
+  // the velocity and the point states from the attached cell data (pack_cell()).
+  Impl(MPI_Comm c, const CellParameters& prm, std::shared_ptr<const Material> m,
+       const std::string& prefix, const CellCheckpoint& k)
+      : comm(c), p(prm), material(std::move(m)), tria(c), fe(prm.degree), fe_stress(prm.degree - 1),
+        dof(tria), quad(prm.degree + 1), face_quad(prm.degree + 1), outer(prm.outer) {
+    make_coarse_mesh();
+    tria.load(prefix);
+    setup_system();
+    setup_quadrature_point_history();
+    tria.notify_ready_to_unpack(
+        k.attach_handle,
+        [this](const CellIt& cell, const Triangulation<2>::CellStatus,
+               const boost::iterator_range<std::vector<char>::const_iterator>& data) {
+          unpack_cell(cell, data);
+        });
+    u.compress(VectorOperation::insert);
+    t = k.time;
+    angle = k.angle;
+    velocity_scale = k.velocity_scale;
+    steps_taken = k.steps;
+    report = k.last;
+    pvd_records = k.fields;
+  }
+
+  DoFHandler<2>::active_cell_iterator dof_cell(const CellIt& cell) const {
+    return DoFHandler<2>::active_cell_iterator(&tria, cell->level(), cell->index(), &dof);
+  }
+
+  // One cell's checkpoint data as doubles: the cell's velocity dof values, the volume states,
+  // the number of wall probes and their states (MaterialState::save()).
+  std::vector<char> pack_cell(const CellIt& cell) const {
+    std::vector<double> buffer;
+    Vector<double> local(fe.n_dofs_per_cell());
+    dof_cell(cell)->get_dof_values(u_ghost, local);
+    buffer.assign(local.begin(), local.end());
+    for (const auto& d : states.get_data(cell))
+      d->state->save(buffer);
+    const auto wall = wall_states.try_get_data(cell);
+    buffer.push_back(wall ? static_cast<double>(wall->size()) : 0.0);
+    if (wall)
+      for (const auto& d : *wall)
+        d->state->save(buffer);
+    std::vector<char> bytes(buffer.size() * sizeof(double));
+    std::memcpy(bytes.data(), buffer.data(), bytes.size());
+    return bytes;
+  }
+
+  void unpack_cell(const CellIt& cell,
+                   const boost::iterator_range<std::vector<char>::const_iterator>& data) {
+    std::vector<double> buffer(static_cast<std::size_t>(data.size()) / sizeof(double));
+    std::memcpy(buffer.data(), &*data.begin(), buffer.size() * sizeof(double));
+    const double *in = buffer.data(), *end = in + buffer.size();
+    const unsigned n = fe.n_dofs_per_cell();
+    if (buffer.size() < n + 1)
+      throw std::runtime_error("CouetteCell: checkpoint cell data too short");
+    std::vector<types::global_dof_index> idx(n);
+    dof_cell(cell)->get_dof_indices(idx);
+    for (unsigned i = 0; i < n; ++i)
+      if (owned.is_element(idx[i]))
+        u(idx[i]) = in[i];
+    in += n;
+    for (auto& d : states.get_data(cell))
+      in = d->state->restore(in, end);
+    const auto wall = wall_states.try_get_data(cell);
+    if (in == end || *in++ != static_cast<double>(wall ? wall->size() : 0))
+      throw std::runtime_error("CouetteCell: checkpoint wall probes do not match the mesh");
+    if (wall)
+      for (auto& d : *wall)
+        in = d->state->restore(in, end);
+  }
+
+  CellCheckpoint save(const std::string& prefix) {
+    u_ghost = u;
+    CellCheckpoint k;
+    k.attach_handle = tria.register_data_attach(
+        [this](const CellIt& cell, const Triangulation<2>::CellStatus) { return pack_cell(cell); },
+        true);
+    tria.save(prefix);
+    k.time = t;
+    k.angle = angle;
+    k.velocity_scale = velocity_scale;
+    k.steps = steps_taken;
+    k.last = report;
+    k.fields = pvd_records;
+    return k;
+  }
+
   bool torque_driven() const { return p.drive.quantity() == DrivenQuantity::torque; }
 
-  void make_mesh() {
+  void make_coarse_mesh() {
     const unsigned nr = p.radial_cells;
     std::vector<std::vector<double>> steps(2);
     const double q = nr > 1 ? std::pow(p.radial_grading, 1.0 / (nr - 1)) : 1.0;
@@ -105,6 +197,9 @@ struct CouetteCell::Impl {
     steps[1].assign(p.axial_cells, p.height / p.axial_cells);
     GridGenerator::subdivided_hyper_rectangle(tria, steps, Point<2>(p.inner_radius, 0.0),
                                               Point<2>(p.outer_radius, p.height), true);
+  }
+
+  void refine_mesh() {
     tria.refine_global(p.global_refinements);
     for (unsigned k = 0; k < p.inner_wall_refinements; ++k) {
       for (const auto& cell : tria.active_cell_iterators())
@@ -178,9 +273,10 @@ struct CouetteCell::Impl {
   // Assembles the residual R(u) of
   //   int rho (u - u_old)/dt v r + int [sigma_rtheta (dv/dr - v/r) + sigma_thetaz dv/dz] r
   //   - int_{inner wall} t_theta v r dz = 0
-  // (per radian) and, if with_matrix, its Jacobian from the consistent tangent. Writes the
-  // trial state at every quadrature point. Returns the reaction sum_{wall dofs} R_i of the
-  // volume terms (the torque per radian over R_i).
+  // (per radian) and, if with_matrix (a Newton iteration), its Jacobian from the consistent
+  // tangent, writing the trial state at every quadrature point; without the matrix (the
+  // converged velocity) every point advances and commits (Material::advance). Returns the
+  // reaction sum_{wall dofs} R_i of the volume terms (the torque per radian over R_i).
   double assemble_system(double dt, bool perturbed, double mean_torque, bool with_matrix) {
     if (with_matrix)
       matrix = 0;
@@ -213,11 +309,20 @@ struct CouetteCell::Impl {
       Re = 0;
       for (unsigned q = 0; q < nq; ++q) {
         const double r = fv.quadrature_point(q)[0], w = fv.JxW(q) * r;
-        const MaterialResponse m = material->step(
-            *data[q]->state, local_velocity_gradient(uq[q], gq[q], r), dt, perturbed);
-        const double s_rt = m.stress(0, 1), s_tz = m.stress(1, 2);
-        const double c00 = m.tangent(rt, tr), c01 = m.tangent(rt, tz);
-        const double c10 = m.tangent(tz, tr), c11 = m.tangent(tz, tz);
+        const Mat3 L = local_velocity_gradient(uq[q], gq[q], r);
+        Mat3 stress;
+        double c00 = 0.0, c01 = 0.0, c10 = 0.0, c11 = 0.0;
+        if (with_matrix) {
+          const MaterialResponse m = material->step(*data[q]->state, L, dt, perturbed);
+          stress = m.stress;
+          c00 = m.tangent(rt, tr);
+          c01 = m.tangent(rt, tz);
+          c10 = m.tangent(tz, tr);
+          c11 = m.tangent(tz, tz);
+        } else {
+          stress = material->advance(*data[q]->state, L, dt, perturbed);
+        }
+        const double s_rt = stress(0, 1), s_tz = stress(1, 2);
         const double inertia = p.density * (uq[q] - uoldq[q]) / dt;
         for (unsigned i = 0; i < n; ++i) {
           B0[i] = fv.shape_grad(i, q)[0] - fv.shape_value(i, q) / r;
@@ -280,8 +385,8 @@ struct CouetteCell::Impl {
   }
 
   // The law at the inner-wall face quadrature points for the converged velocity: the wall
-  // torque -2 pi R_i^2 int sigma_rtheta dz and the mean wall velocity. Writes the trial state
-  // of the wall probes.
+  // torque -2 pi R_i^2 int sigma_rtheta dz and the mean wall velocity. Advances (commits) the
+  // wall probes.
   std::pair<double, double> wall_torque_and_velocity(double dt, bool perturbed) {
     FEFaceValues<2> ffv(fe, face_quad,
                         update_values | update_gradients | update_quadrature_points |
@@ -301,9 +406,9 @@ struct CouetteCell::Impl {
         const auto data = wall_states.get_data(cell);
         for (unsigned q = 0; q < face_quad.size(); ++q) {
           const double r = ffv.quadrature_point(q)[0];
-          const MaterialResponse m = material->step(
+          const Mat3 stress = material->advance(
               *data[q]->state, local_velocity_gradient(uq[q], gq[q], r), dt, perturbed);
-          integral += m.stress(0, 1) * ffv.JxW(q);
+          integral += stress(0, 1) * ffv.JxW(q);
           velocity += uq[q] * ffv.JxW(q);
         }
       }
@@ -325,7 +430,12 @@ struct CouetteCell::Impl {
     }
   }
 
-  const StepReport& step() {
+  struct StepTiming {
+    double t_next, dt, mean_drive;
+    bool perturbed;
+  };
+
+  StepTiming next_step() const {
     const double t_end = p.drive.end_time();
     if (t >= t_end)
       throw std::logic_error("CouetteCell::step: the schedule has ended");
@@ -338,8 +448,14 @@ struct CouetteCell::Impl {
     // The step's drive is the schedule's exact mean over the step: for an angular velocity,
     // the inner cylinder turns by exactly the scheduled angle.
     const double mean_drive = (p.drive.integral(t_next) - p.drive.integral(t)) / dt;
+    return {t_next, dt, mean_drive, p.drive.at(0.5 * (t + t_next)).perturbed};
+  }
+
+  const StepReport& step() {
+    const StepTiming timing = next_step();
+    const double t_next = timing.t_next, dt = timing.dt, mean_drive = timing.mean_drive;
+    const bool perturbed = timing.perturbed;
     const double omega = torque_driven() ? 0.0 : mean_drive;
-    const bool perturbed = p.drive.at(0.5 * (t + t_next)).perturbed;
 
     u_old = u;
     AffineConstraints<double> values(relevant);
@@ -360,20 +476,23 @@ struct CouetteCell::Impl {
       }
       assemble_system(dt, perturbed, mean_drive, true);
       PETScWrappers::MPI::Vector du(owned, comm);
+      const auto t0 = std::chrono::steady_clock::now();
       r.linear_iterations += solve(du);
+      r.linear_seconds +=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       u += du;
       ++r.newton_iterations;
       velocity_scale = std::max(velocity_scale, u.l2_norm());
       const double change = du.l2_norm();
       converged = change == 0.0 || change <= p.newton_tolerance * velocity_scale;
     }
-    // The law at the converged velocity: trial states, the reaction, the wall probes.
+    // The law at the converged velocity, committed in place (Material::advance): the points
+    // with the reaction, then the wall probes.
     const double reaction = assemble_system(dt, perturbed, mean_drive, false);
     r.torque_reaction = 2.0 * units::pi * p.inner_radius * reaction;
     const auto [torque_wall, wall_velocity] = wall_torque_and_velocity(dt, perturbed);
     r.torque_wall = torque_wall;
     r.angular_velocity = torque_driven() ? wall_velocity / p.inner_radius : omega;
-    for_each_state([](MaterialState& s) { s.commit(); });
     angle += r.angular_velocity * dt;
     t = t_next;
     ++steps_taken;
@@ -381,6 +500,80 @@ struct CouetteCell::Impl {
     r.angle = angle;
     report = r;
     return report;
+  }
+
+  const StepReport& step_prescribed(const VelocityField& field) {
+    const StepTiming timing = next_step();
+    const double t0 = t, t1 = timing.t_next, dt = timing.dt;
+    const bool perturbed = timing.perturbed;
+    const auto law_at = [&](MaterialState& state, const Point<2>& x) {
+      const PrescribedVelocity v = field(x[0], x[1], t0, t1);
+      Tensor<1, 2> grad;
+      grad[0] = v.du_dr;
+      grad[1] = v.du_dz;
+      return material->advance(state, local_velocity_gradient(v.u, grad, x[0]), dt, perturbed);
+    };
+    FEValues<2> fv(fe, quad, update_quadrature_points);
+    FEFaceValues<2> ffv(fe, face_quad, update_quadrature_points | update_JxW_values);
+    double integral = 0.0, velocity = 0.0;
+    for (const auto& cell : dof.active_cell_iterators()) {
+      if (!cell->is_locally_owned())
+        continue;
+      fv.reinit(cell);
+      const auto data = states.get_data(cell);
+      for (unsigned q = 0; q < quad.size(); ++q)
+        law_at(*data[q]->state, fv.quadrature_point(q));
+      for (const auto f : cell->face_indices())
+        if (cell->face(f)->at_boundary() && cell->face(f)->boundary_id() == inner_wall) {
+          ffv.reinit(cell, f);
+          const auto wall = wall_states.get_data(cell);
+          for (unsigned q = 0; q < face_quad.size(); ++q) {
+            const Point<2>& x = ffv.quadrature_point(q);
+            integral += law_at(*wall[q]->state, x)(0, 1) * ffv.JxW(q);
+            velocity += field(x[0], x[1], t0, t1).u * ffv.JxW(q);
+          }
+        }
+    }
+    struct Interpolant : Function<2> {
+      const VelocityField& f;
+      double a, b;
+      Interpolant(const VelocityField& g, double t0_, double t1_) : f(g), a(t0_), b(t1_) {}
+      double value(const Point<2>& x, unsigned) const override { return f(x[0], x[1], a, b).u; }
+    };
+    VectorTools::interpolate(dof, Interpolant(field, t0, t1), u);
+    hanging.distribute(u);
+    StepReport r;
+    r.torque_wall =
+        -2.0 * units::pi * p.inner_radius * p.inner_radius * Utilities::MPI::sum(integral, comm);
+    r.torque_reaction = std::numeric_limits<double>::quiet_NaN();
+    r.angular_velocity = Utilities::MPI::sum(velocity, comm) / p.height / p.inner_radius;
+    angle += r.angular_velocity * dt;
+    t = t1;
+    ++steps_taken;
+    r.time = t;
+    r.angle = angle;
+    report = r;
+    return report;
+  }
+
+  StateMemory state_memory() const {
+    StateMemory m;
+    for (const auto& cell : tria.active_cell_iterators()) {
+      if (!cell->is_locally_owned())
+        continue;
+      for (const auto& d : states.get_data(cell)) {
+        ++m.points;
+        m.bytes += d->state->bytes();
+      }
+      if (const auto w = wall_states.try_get_data(cell))
+        for (const auto& d : *w) {
+          ++m.points;
+          m.bytes += d->state->bytes();
+        }
+    }
+    m.points = Utilities::MPI::sum(m.points, comm);
+    m.bytes = Utilities::MPI::sum(m.bytes, comm);
+    return m;
   }
 
   // Point location with half-open cells (x^ in (0, 1], except at the domain's start), so
@@ -560,13 +753,29 @@ const CellParameters& checked(const CellParameters& p) {
 CouetteCell::CouetteCell(MPI_Comm comm, const CellParameters& p,
                          std::shared_ptr<const Material> material)
     : impl_(std::make_unique<Impl>(comm, checked(p), std::move(material))) {}
+CouetteCell::CouetteCell(MPI_Comm comm, const CellParameters& p,
+                         std::shared_ptr<const Material> material, const std::string& prefix,
+                         const CellCheckpoint& scalars)
+    : impl_(std::make_unique<Impl>(comm, checked(p), std::move(material), prefix, scalars)) {}
 CouetteCell::~CouetteCell() = default;
 
 const StepReport& CouetteCell::step() {
   return impl_->step();
 }
+const StepReport& CouetteCell::step_prescribed(const VelocityField& field) {
+  return impl_->step_prescribed(field);
+}
+CellCheckpoint CouetteCell::save(const std::string& prefix) {
+  return impl_->save(prefix);
+}
+StateMemory CouetteCell::state_memory() const {
+  return impl_->state_memory();
+}
 bool CouetteCell::finished() const {
   return impl_->t >= impl_->p.drive.end_time();
+}
+std::uint64_t CouetteCell::steps_taken() const {
+  return impl_->steps_taken;
 }
 double CouetteCell::time() const {
   return impl_->t;

@@ -18,6 +18,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace enduring::fem {
@@ -60,6 +61,7 @@ struct StepReport {
   double torque_reaction = 0.0;  ///< 2 pi R_i times the residual summed over the wall dofs
   unsigned newton_iterations = 0;
   unsigned linear_iterations = 0;
+  double linear_seconds = 0.0; ///< wall time in the linear solves (AMG setup + Krylov), this rank
 };
 
 /// The fields on the line z = const at one radius. Stress components are in the local
@@ -78,10 +80,39 @@ struct FieldErrors {
   double shear_rate_l2 = 0.0; ///< || gamma_h - gamma ||_{L2(r dr dz)}, gamma = r d(u/r)/dr
 };
 
+/// A prescribed velocity at one point for the step [t0, t1] (its mean over the step): u_theta
+/// and its derivatives d u_theta / dr and d u_theta / dz.
+struct PrescribedVelocity {
+  double u = 0.0, du_dr = 0.0, du_dz = 0.0;
+};
+/// field(r, z, t0, t1): the prescribed velocity of CouetteCell::step_prescribed().
+using VelocityField = std::function<PrescribedVelocity(double r, double z, double t0, double t1)>;
+
+/// The cell's scalars besides mesh, velocity and quadrature-point states (those go to the
+/// files of CouetteCell::save()).
+struct CellCheckpoint {
+  double time = 0.0, angle = 0.0;
+  double velocity_scale = 0.0; ///< Newton's velocity scale (largest |u| so far)
+  std::uint64_t steps = 0;
+  StepReport last;
+  std::vector<std::pair<double, std::string>> fields; ///< the .pvd record so far
+  unsigned attach_handle = 0; ///< deal.II's handle of the attached cell data
+};
+
+/// Memory of the quadrature-point states, summed over all ranks.
+struct StateMemory {
+  std::uint64_t points = 0; ///< volume quadrature points and inner-wall probes
+  std::uint64_t bytes = 0;  ///< MaterialState::bytes() summed
+};
+
 class CouetteCell {
 public:
   /// Builds mesh, dofs and quadrature-point states; collective over comm.
   CouetteCell(MPI_Comm comm, const CellParameters& p, std::shared_ptr<const Material> material);
+  /// Restarts from the files PREFIX* written by save() and the scalars it returned: the same
+  /// parameters and material, any number of ranks (the mesh is repartitioned). Collective.
+  CouetteCell(MPI_Comm comm, const CellParameters& p, std::shared_ptr<const Material> material,
+              const std::string& prefix, const CellCheckpoint& scalars);
   ~CouetteCell();
   CouetteCell(const CouetteCell&) = delete;
   CouetteCell& operator=(const CouetteCell&) = delete;
@@ -89,8 +120,20 @@ public:
   /// Advances one time step (the last one is shortened to end on the schedule's end). Throws
   /// std::runtime_error, with the quadrature-point state reverted, if Newton fails.
   const StepReport& step();
+  /// Prescribed kinematics, no momentum solve: every quadrature point (and wall probe) steps
+  /// its material with the velocity gradient of `field` at that point (the same local-basis
+  /// L_eff as step(), fem/README.md) and commits. The FE velocity is set to the interpolant
+  /// of field (for profiles and fields); the wall torque comes from the probes, the reaction
+  /// torque is NaN (the prescribed field is not in equilibrium).
+  const StepReport& step_prescribed(const VelocityField& field);
+  /// Writes mesh, velocity and every committed quadrature-point state to PREFIX, PREFIX.info,
+  /// PREFIX_fixed.data and PREFIX_variable.data (p::d::Triangulation::save with attached cell
+  /// data; exact doubles) and returns the scalars. Collective.
+  CellCheckpoint save(const std::string& prefix);
   bool finished() const;
   double time() const;
+  /// Steps taken since the start of the run (restarts included).
+  std::uint64_t steps_taken() const;
   const StepReport& last() const;
   /// Switches the outer wall (rigid co-rotation with the inner cylinder needs an angular
   /// velocity schedule).
@@ -108,6 +151,8 @@ public:
   /// fields written so far. Collective; returns the .pvtu name.
   std::string write_fields(const std::string& directory, const std::string& basename);
 
+  /// Collective.
+  StateMemory state_memory() const;
   std::uint64_t n_dofs() const;
   std::uint64_t n_active_cells() const;
 

@@ -10,10 +10,13 @@
 #include <deal.II/base/mpi.h>
 
 #include <chrono>
+#include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <unistd.h>
 
@@ -22,7 +25,7 @@ namespace enduring::fem {
 namespace {
 
 const char* const usage = "enduring couette CELL.prm (--law LAW.prm | --material maxwell) "
-                          "[-o OUT.h5] [--print-parameters]";
+                          "[-o OUT.h5] [--restart] [--print-parameters]";
 
 std::string text(double v) {
   std::ostringstream o;
@@ -33,7 +36,8 @@ std::string text(double v) {
 
 struct CommandLine {
   std::string cell, law, material, output;
-  bool print = false;
+  bool print = false, restart = false;
+  std::uint64_t stop_after_steps = 0; // test hook: behave as if signalled after this many steps
 };
 
 CommandLine parse_command_line(const std::vector<std::string>& args) {
@@ -53,7 +57,16 @@ CommandLine parse_command_line(const std::vector<std::string>& args) {
       c.material = value("a material name");
     else if (a == "-o")
       c.output = value("OUT.h5");
-    else if (!a.empty() && a[0] == '-')
+    else if (a == "--restart")
+      c.restart = true;
+    else if (a == "--stop-after-steps") {
+      const std::string v = value("a number of steps");
+      char* end = nullptr;
+      const unsigned long long n = std::strtoull(v.c_str(), &end, 10);
+      if (v.empty() || *end != '\0' || n == 0 || v[0] == '-')
+        throw InputError("--stop-after-steps", v, "a positive number of steps");
+      c.stop_after_steps = n;
+    } else if (!a.empty() && a[0] == '-')
       throw InputError("command line", a, std::string("unknown option; usage: ") + usage);
     else if (c.cell.empty())
       c.cell = a;
@@ -178,6 +191,9 @@ void declare_cell_parameters(params::Registry& r) {
             "fraction of its maximum on the profile.");
   r.declare("Field interval", "0", P::Integer(0),
             "Steps between VTU/PVTU field outputs (0: none).");
+  r.declare("Checkpoint interval", "600", P::Double(0),
+            "Wall-clock seconds between checkpoints FILE.ckpt (+ FILE.ckpt.mesh-N*: mesh, "
+            "velocity and law state); 0: only on SIGINT/SIGTERM. Continue with --restart.");
   r.leave();
 }
 
@@ -254,6 +270,9 @@ CouetteRun resolve_couette(const std::vector<std::string>& args) {
   run.profile_height = r.get_double("Output/Profile height");
   run.band_threshold = r.get_double("Output/Band threshold");
   run.field_interval = static_cast<unsigned>(r.get_integer("Output/Field interval"));
+  run.checkpoint_seconds = r.get_double("Output/Checkpoint interval");
+  run.restart = c.restart;
+  run.stop_after_steps = c.stop_after_steps;
 
   if (c.material == "maxwell") {
     MaxwellParameters m;
@@ -269,19 +288,37 @@ CouetteRun resolve_couette(const std::vector<std::string>& args) {
     run.material = std::make_shared<AgeSpectrumMaterial>(law::read_file(c.law));
   }
   run.resolved_parameters = r.resolved();
+  // What a checkpoint must have been written for: the cell and the material, with its law.
+  run.identity = run.resolved_parameters + "\n" + run.material->describe();
+  if (const auto* a = dynamic_cast<const AgeSpectrumMaterial*>(run.material.get()))
+    run.identity += "\n" + law::to_prm(a->law().parameters());
   return run;
 }
 
 namespace {
 
-// The output files of one run: HDF5 (rank 0), CSV (rank 0), fields (all ranks).
+// Where the program is in its output plan; part of the checkpoint.
+struct DriverState {
+  std::uint64_t torque_rows = 0, profile_rows = 0;
+  std::uint64_t next_profile = 0;
+  std::uint64_t torque_csv_bytes = 0, profile_csv_bytes = 0;
+  std::uint64_t generation = 0; ///< checkpoint number: the mesh files are PREFIX.mesh-N*
+};
+
+// The output files of one run: HDF5 (rank 0), CSV (rank 0), fields (all ranks). With resume,
+// the .part files of the interrupted run are continued from the checkpoint's rows and bytes.
 class Outputs {
 public:
-  Outputs(const CouetteRun& run, const CouetteCell& cell, MPI_Comm comm)
+  Outputs(const CouetteRun& run, const CouetteCell& cell, MPI_Comm comm,
+          const DriverState* resume = nullptr)
       : run_(run), root_(dealii::Utilities::MPI::this_mpi_process(comm) == 0),
         stem_(stem_of(run.output)) {
     if (!root_)
       return;
+    if (resume) {
+      reopen(*resume);
+      return;
+    }
     file_ = std::make_unique<h5::File>(h5::File::create(run.output));
     file_->attr("schema_version", h5::schema_version);
     file_->attr("program", "enduring couette");
@@ -297,8 +334,7 @@ public:
     mesh.attr("cells", static_cast<std::int64_t>(cell.n_active_cells()));
     mesh.attr("degree", static_cast<std::int64_t>(run.cell.degree));
     const h5::Location torque = file_->group("torque");
-    for (const char* name : {"time", "angular_velocity", "angle", "wall", "reaction",
-                             "newton_iterations", "linear_iterations"})
+    for (const char* name : torque_names)
       torque_.push_back(torque.series(name, {}));
     const h5::Location profiles = file_->group("profiles");
     std::vector<double> r(run.profile_points);
@@ -311,8 +347,7 @@ public:
     profiles.attr("z", out(units::Quantity::length, run.profile_height * run.cell.height));
     profile_time_ = profiles.series("time", {});
     band_ = profiles.series("band_width", {});
-    for (const char* name : {"velocity", "shear_rate", "stress_rtheta", "stress_thetaz",
-                             "stress_rr", "stress_thetatheta", "stress_zz"})
+    for (const char* name : profile_names)
       profile_.push_back(profiles.series(name, {run.profile_points}));
     if (run.csv) {
       torque_csv_.open(stem_ + "_torque.csv.part");
@@ -379,6 +414,21 @@ public:
 
   std::string field_directory() const { return stem_ + "_fields"; }
 
+  // Flushes everything and records rows and bytes written (rank 0; other ranks keep d).
+  void flush(DriverState& d) {
+    if (!root_)
+      return;
+    file_->flush();
+    d.torque_rows = torque_[0].rows();
+    d.profile_rows = profile_time_.rows();
+    if (torque_csv_.is_open()) {
+      torque_csv_.flush();
+      profile_csv_.flush();
+      d.torque_csv_bytes = static_cast<std::uint64_t>(torque_csv_.tellp());
+      d.profile_csv_bytes = static_cast<std::uint64_t>(profile_csv_.tellp());
+    }
+  }
+
   // Closes and renames everything (.part -> final name).
   void commit() {
     if (!root_)
@@ -393,6 +443,45 @@ public:
   }
 
 private:
+  static constexpr const char* torque_names[] = {"time",
+                                                 "angular_velocity",
+                                                 "angle",
+                                                 "wall",
+                                                 "reaction",
+                                                 "newton_iterations",
+                                                 "linear_iterations"};
+  static constexpr const char* profile_names[] = {
+      "velocity",  "shear_rate",        "stress_rtheta", "stress_thetaz",
+      "stress_rr", "stress_thetatheta", "stress_zz"};
+
+  // The interrupted run's files, cut back to what the checkpoint had written.
+  void reopen(const DriverState& d) {
+    file_ = std::make_unique<h5::File>(h5::File::reopen_part(run_.output));
+    const h5::Location torque = file_->open_group("torque");
+    for (const char* name : torque_names) {
+      torque_.push_back(torque.reopen_series(name));
+      torque_.back().truncate(d.torque_rows);
+    }
+    const h5::Location profiles = file_->open_group("profiles");
+    profile_time_ = profiles.reopen_series("time");
+    profile_time_.truncate(d.profile_rows);
+    band_ = profiles.reopen_series("band_width");
+    band_.truncate(d.profile_rows);
+    for (const char* name : profile_names) {
+      profile_.push_back(profiles.reopen_series(name));
+      profile_.back().truncate(d.profile_rows);
+    }
+    if (run_.csv) {
+      const auto resume_csv = [](std::ofstream& f, const std::string& name, std::uint64_t bytes) {
+        std::filesystem::resize_file(name, bytes);
+        f.open(name, std::ios::app);
+        f.precision(12);
+      };
+      resume_csv(torque_csv_, stem_ + "_torque.csv.part", d.torque_csv_bytes);
+      resume_csv(profile_csv_, stem_ + "_profiles.csv.part", d.profile_csv_bytes);
+    }
+  }
+
   double out(units::Quantity q, double v) const { return run_.si ? run_.scale.to_si(q, v) : v; }
 
   const CouetteRun& run_;
@@ -403,6 +492,110 @@ private:
   h5::Series profile_time_, band_;
   std::ofstream torque_csv_, profile_csv_;
 };
+
+std::string checkpoint_file(const std::string& output) {
+  return output + ".ckpt";
+}
+
+std::string mesh_prefix(const std::string& ckpt, std::uint64_t generation) {
+  return ckpt + ".mesh-" + std::to_string(generation);
+}
+
+void remove_mesh_files(const std::string& prefix) {
+  for (const char* suffix : {"", ".info", "_fixed.data", "_variable.data"})
+    std::filesystem::remove(prefix + suffix);
+}
+
+// The checkpoint's HDF5 file (rank 0 writes it after every rank has saved the mesh files).
+void write_checkpoint_file(const std::string& file, const std::string& identity,
+                           const CellCheckpoint& k, const DriverState& d) {
+  h5::File f = h5::File::create(file);
+  f.attr("kind", "enduring couette checkpoint");
+  f.attr("identity", identity);
+  const h5::Location c = f.group("cell");
+  const StepReport& r = k.last;
+  c.attr("scalars", std::vector<double>{k.time, k.angle, k.velocity_scale, double(k.steps),
+                                        double(k.attach_handle)});
+  c.attr("last",
+         std::vector<double>{r.time, r.angular_velocity, r.angle, r.torque_wall, r.torque_reaction,
+                             double(r.newton_iterations), double(r.linear_iterations)});
+  std::vector<double> times;
+  std::string names;
+  for (const auto& [time, name] : k.fields) {
+    times.push_back(time);
+    names += name + "\n";
+  }
+  c.attr("field_times", times);
+  c.attr("field_names", names);
+  f.group("driver").attr("state",
+                         std::vector<double>{double(d.torque_rows), double(d.profile_rows),
+                                             double(d.next_profile), double(d.torque_csv_bytes),
+                                             double(d.profile_csv_bytes), double(d.generation)});
+  f.commit();
+}
+
+struct LoadedCheckpoint {
+  CellCheckpoint cell;
+  DriverState driver;
+};
+
+// Throws InputError (before any work) if the checkpoint is missing or was written for other
+// input.
+LoadedCheckpoint read_checkpoint_file(const std::string& file, const std::string& identity) {
+  if (!std::filesystem::exists(file))
+    throw InputError("--restart", file,
+                     "needs the checkpoint of an unfinished run (written on SIGINT/SIGTERM or "
+                     "every Output/Checkpoint interval)");
+  const h5::File f = h5::File::open_read(file);
+  if (!f.has_attr("kind") || f.attr_string("kind") != "enduring couette checkpoint")
+    throw InputError("--restart", file, "is not a checkpoint of enduring couette");
+  if (f.attr_string("identity") != identity)
+    throw InputError("--restart", file,
+                     "was written for other parameters or another law; restart with the "
+                     "CELL.prm and --law/--material of that run");
+  LoadedCheckpoint out;
+  const h5::Location c = f.open_group("cell");
+  const auto s = c.attr_vector("scalars"), l = c.attr_vector("last");
+  CellCheckpoint& k = out.cell;
+  k.time = s.at(0);
+  k.angle = s.at(1);
+  k.velocity_scale = s.at(2);
+  k.steps = static_cast<std::uint64_t>(s.at(3));
+  k.attach_handle = static_cast<unsigned>(s.at(4));
+  StepReport& r = k.last;
+  r.time = l.at(0);
+  r.angular_velocity = l.at(1);
+  r.angle = l.at(2);
+  r.torque_wall = l.at(3);
+  r.torque_reaction = l.at(4);
+  r.newton_iterations = static_cast<unsigned>(l.at(5));
+  r.linear_iterations = static_cast<unsigned>(l.at(6));
+  const auto times = c.attr_vector("field_times");
+  std::istringstream names(c.attr_string("field_names"));
+  std::string name;
+  for (double t : times) {
+    std::getline(names, name);
+    k.fields.emplace_back(t, name);
+  }
+  const auto d = f.open_group("driver").attr_vector("state");
+  DriverState& driver = out.driver;
+  driver.torque_rows = static_cast<std::uint64_t>(d.at(0));
+  driver.profile_rows = static_cast<std::uint64_t>(d.at(1));
+  driver.next_profile = static_cast<std::uint64_t>(d.at(2));
+  driver.torque_csv_bytes = static_cast<std::uint64_t>(d.at(3));
+  driver.profile_csv_bytes = static_cast<std::uint64_t>(d.at(4));
+  driver.generation = static_cast<std::uint64_t>(d.at(5));
+  if (!std::filesystem::exists(mesh_prefix(file, driver.generation) + ".info"))
+    throw InputError("--restart", file,
+                     "names the mesh files " + mesh_prefix(file, driver.generation) +
+                         "*, which are missing");
+  return out;
+}
+
+volatile std::sig_atomic_t stop_signal = 0;
+extern "C" void on_couette_signal(int sig) {
+  stop_signal = sig;
+}
 
 // One line, rewritten in place, when stderr is a terminal.
 class Progress {
@@ -418,10 +611,12 @@ public:
     std::fflush(stderr);
     shown_ = true;
   }
-  ~Progress() {
+  void finish() {
     if (shown_)
       std::fprintf(stderr, "\n");
+    shown_ = false;
   }
+  ~Progress() { finish(); }
 
 private:
   bool on_, shown_ = false;
@@ -438,6 +633,18 @@ int couette_main(const std::vector<std::string>& args) {
     return exit_ok;
   }
   const CouetteRun run = resolve_couette(args); // every InputError happens here
+  const std::string ckpt = checkpoint_file(run.output);
+  if (!run.restart && std::filesystem::exists(ckpt))
+    throw InputError("Output/File", run.output,
+                     "an unfinished run left the checkpoint " + ckpt +
+                         ": continue it with --restart, or remove it to start again");
+  std::optional<LoadedCheckpoint> loaded;
+  if (run.restart) {
+    loaded = read_checkpoint_file(ckpt, run.identity);
+    if (!std::filesystem::exists(run.output + ".part"))
+      throw InputError("--restart", run.output + ".part",
+                       "the unfinished output of the checkpointed run is missing");
+  }
 
   int initialized = 0;
   MPI_Initialized(&initialized);
@@ -451,40 +658,101 @@ int couette_main(const std::vector<std::string>& args) {
   const MPI_Comm comm = MPI_COMM_WORLD;
   const bool root = dealii::Utilities::MPI::this_mpi_process(comm) == 0;
 
-  CouetteCell cell(comm, run.cell, run.material);
-  Outputs outputs(run, cell, comm);
-  if (run.field_interval > 0) {
+  DriverState plan;
+  std::unique_ptr<CouetteCell> cell_ptr;
+  if (loaded) {
+    plan = loaded->driver;
+    cell_ptr = std::make_unique<CouetteCell>(comm, run.cell, run.material,
+                                             mesh_prefix(ckpt, plan.generation), loaded->cell);
+  } else {
+    cell_ptr = std::make_unique<CouetteCell>(comm, run.cell, run.material);
+  }
+  CouetteCell& cell = *cell_ptr;
+  Outputs outputs(run, cell, comm, loaded ? &plan : nullptr);
+  if (run.field_interval > 0 && !loaded) {
     if (root)
       std::filesystem::create_directories(outputs.field_directory());
     MPI_Barrier(comm);
     cell.write_fields(outputs.field_directory(), "fields");
   }
+  loaded.reset();
+
+  // Collective: every rank saves its part of the mesh files, then rank 0 writes the HDF5
+  // file that names them (renamed into place: a checkpoint is complete or absent) and
+  // removes the previous generation.
+  const auto save = [&]() {
+    const std::uint64_t previous = plan.generation;
+    ++plan.generation;
+    const CellCheckpoint k = cell.save(mesh_prefix(ckpt, plan.generation));
+    outputs.flush(plan);
+    MPI_Barrier(comm);
+    if (root) {
+      write_checkpoint_file(ckpt, run.identity, k, plan);
+      if (previous > 0)
+        remove_mesh_files(mesh_prefix(ckpt, previous));
+    }
+    MPI_Barrier(comm);
+  };
+
+  stop_signal = 0;
+  std::signal(SIGINT, on_couette_signal);
+  std::signal(SIGTERM, on_couette_signal);
   const double z = run.profile_height * run.cell.height;
-  std::size_t next_profile = 0, steps = 0;
   std::vector<double> profile_times = run.profile_times;
   std::sort(profile_times.begin(), profile_times.end());
+  auto last_checkpoint = std::chrono::steady_clock::now();
   {
     Progress progress(root);
     while (!cell.finished()) {
       const StepReport& s = cell.step();
-      ++steps;
       outputs.torque(s);
       bool due = false;
-      while (next_profile < profile_times.size() &&
-             profile_times[next_profile] <= s.time + 1e-9 * run.cell.time_step) {
+      while (plan.next_profile < profile_times.size() &&
+             profile_times[plan.next_profile] <= s.time + 1e-9 * run.cell.time_step) {
         due = true;
-        ++next_profile;
+        ++plan.next_profile;
       }
       if (due)
         outputs.profile(s.time, cell.radial_profile(z, run.profile_points));
-      if (run.field_interval > 0 && steps % run.field_interval == 0)
+      if (run.field_interval > 0 && cell.steps_taken() % run.field_interval == 0)
         cell.write_fields(outputs.field_directory(), "fields");
       progress.update(s, run.cell.drive.end_time());
+      // One decision for all ranks: a signal on any rank, rank 0's checkpoint clock.
+      const auto now = std::chrono::steady_clock::now();
+      if (run.stop_after_steps > 0 && cell.steps_taken() >= run.stop_after_steps)
+        stop_signal = SIGTERM;
+      int flags[2] = {static_cast<int>(stop_signal),
+                      root && run.checkpoint_seconds > 0 &&
+                          std::chrono::duration<double>(now - last_checkpoint).count() >
+                              run.checkpoint_seconds};
+      MPI_Allreduce(MPI_IN_PLACE, flags, 2, MPI_INT, MPI_MAX, comm);
+      if (flags[0] != 0) {
+        save();
+        progress.finish();
+        if (root)
+          std::cerr << "enduring couette: stopped by signal " << flags[0] << " at t = " << s.time
+                    << "; checkpoint " << ckpt << " written (continue with --restart); the "
+                    << "partial output " << run.output << ".part is readable\n";
+        std::signal(SIGINT, SIG_DFL);
+        std::signal(SIGTERM, SIG_DFL);
+        return 128 + flags[0];
+      }
+      if (flags[1] != 0) {
+        save();
+        last_checkpoint = std::chrono::steady_clock::now();
+      }
     }
   }
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
   outputs.commit();
+  MPI_Barrier(comm);
+  if (root && plan.generation > 0) {
+    remove_mesh_files(mesh_prefix(ckpt, plan.generation));
+    std::filesystem::remove(ckpt);
+  }
   if (root)
-    std::cout << "couette: " << steps << " steps, " << cell.n_dofs() << " dofs on "
+    std::cout << "couette: " << cell.steps_taken() << " steps, " << cell.n_dofs() << " dofs on "
               << dealii::Utilities::MPI::n_mpi_processes(comm) << " rank(s); wrote " << run.output
               << "\n";
   return exit_ok;

@@ -1,12 +1,17 @@
-// `enduring couette CELL.prm (--law LAW.prm | --material maxwell) [-o OUT.h5]
+// `enduring couette CELL.prm (--law LAW.prm | --material maxwell) [-o OUT.h5] [--restart]
 //  [--print-parameters]`: the Couette cell program (issue #6). Parameters, unit conversion,
-// the time loop and the output files (HDF5 schema in fem/README.md, CSV, VTU/PVTU + .pvd).
+// the time loop, the output files (HDF5 schema in fem/README.md, CSV, VTU/PVTU + .pvd) and
+// checkpoints: OUT.h5.ckpt (HDF5: the driver's and the cell's scalars) with the mesh, velocity
+// and quadrature-point states in OUT.h5.ckpt.mesh-N* (p::d::Triangulation::save), written every
+// Output/Checkpoint interval and on SIGINT/SIGTERM (exit 128 + signal); --restart continues
+// the run, a leftover checkpoint without --restart is refused (exit 2).
 #pragma once
 
 #include "common/params.hpp"
 #include "common/units.hpp"
 #include "fem/couette_cell.hpp"
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -29,8 +34,12 @@ struct CouetteRun {
   unsigned profile_points = 50;
   double profile_height = 0.5; ///< fraction of H
   double band_threshold = 0.1;
-  unsigned field_interval = 0; ///< steps between VTU outputs; 0: none
+  unsigned field_interval = 0;        ///< steps between VTU outputs; 0: none
+  double checkpoint_seconds = 600.0;  ///< wall-clock seconds between checkpoints; 0: signals only
+  bool restart = false;               ///< --restart: continue from OUTPUT.ckpt
+  std::uint64_t stop_after_steps = 0; ///< --stop-after-steps N (tests): act as if signalled
   std::string resolved_parameters;
+  std::string identity; ///< resolved parameters + material (+ law): checked on restart
 };
 
 /// Parses the command line and the parameter files and validates everything; throws

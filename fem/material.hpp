@@ -4,15 +4,20 @@
 // built-in verification material (fem/maxwell.hpp) and the age-spectrum law of coupling/.
 //
 // State protocol: every point state holds a committed state (end of the last converged time
-// step) and a trial state. step() always starts from the committed state and overwrites the
-// trial, so Newton iterations may call it any number of times; commit() accepts the trial
-// when the time step has converged, revert() discards it.
+// step) and a trial. step() always starts from the committed state and overwrites the trial,
+// so Newton iterations may call it any number of times; commit() accepts the trial when the
+// time step has converged, revert() discards it. advance() is step() + commit() in one, without
+// the tangent. A material may keep the trial in scratch shared by all its points (the
+// age-spectrum law does, to store one law state per point): then commit() accepts only the
+// trial of the last step() of this material, and the cell commits through advance().
 #pragma once
 
 #include "common/tensor.hpp"
 
+#include <cstddef>
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace enduring::fem {
 
@@ -34,6 +39,13 @@ public:
   virtual void revert() = 0;
   /// The committed stress (symmetric, tension positive, common/stress.hpp convention).
   virtual Mat3 stress() const = 0;
+  /// Appends the committed state to `out` exactly (checkpoints).
+  virtual void save(std::vector<double>& out) const = 0;
+  /// Reads what save() wrote from [in, end) into the committed and the trial state; returns
+  /// the position after it. Throws std::runtime_error if the data do not fit.
+  virtual const double* restore(const double* in, const double* end) = 0;
+  /// Memory this point holds (the object and its heap buffers), in bytes.
+  virtual std::size_t bytes() const = 0;
 };
 
 class Material {
@@ -47,6 +59,13 @@ public:
   /// d sigma / d L.
   virtual MaterialResponse step(MaterialState& state, const Mat3& L, double dt,
                                 bool perturbed) const = 0;
+  /// The same step applied straight to the committed state (no tangent, no trial): what the
+  /// cell does once a time step has converged. Returns the new committed stress.
+  virtual Mat3 advance(MaterialState& state, const Mat3& L, double dt, bool perturbed) const {
+    step(state, L, dt, perturbed);
+    state.commit();
+    return state.stress();
+  }
   /// One line naming the law and its parameters (echoed into output files).
   virtual std::string describe() const = 0;
 };

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <sstream>
+#include <stdexcept>
 
 namespace enduring::fem {
 
@@ -19,6 +20,16 @@ struct MaxwellState final : MaterialState {
   void commit() override { committed = trial; }
   void revert() override { trial = committed; }
   Mat3 stress() const override { return committed; }
+  void save(std::vector<double>& out) const override {
+    out.insert(out.end(), committed.data(), committed.data() + 9);
+  }
+  const double* restore(const double* in, const double* end) override {
+    if (end - in < 9)
+      throw std::runtime_error("JaumannMaxwell: checkpoint data too short");
+    committed = trial = Eigen::Map<const Mat3>(in);
+    return in + 9;
+  }
+  std::size_t bytes() const override { return sizeof(*this); }
 };
 
 // 1 - exp(-x) without cancellation for small x, with its derivative.

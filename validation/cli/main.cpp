@@ -24,7 +24,7 @@ bool wants_help(const Args& args) {
 
 int run_bench(const Args& args) {
   if (args.empty())
-    throw InputError("bench", "", "one of dem, law (see enduring bench --help)");
+    throw InputError("bench", "", "one of dem, law, fem (see enduring bench --help)");
   const Args rest(args.begin() + 1, args.end());
   if (args[0] == "dem")
     return bench::bench_dem_main(rest);
@@ -34,10 +34,13 @@ int run_bench(const Args& args) {
       cmd += " '" + a + "'";
     return std::system(cmd.c_str()) == 0 ? exit_ok : exit_failure;
   }
-  if (args[0] == "fem")
-    throw InputError("bench", "fem",
-                     "not built yet (the FEM benchmark of issue #6); one of dem, law");
-  throw InputError("bench", args[0], "one of dem, law");
+  if (args[0] == "fem") {
+    std::string cmd = std::string(ENDURING_BINARY_DIR) + "/bench/fem_bench";
+    for (const auto& a : rest)
+      cmd += " '" + a + "'";
+    return std::system(cmd.c_str()) == 0 ? exit_ok : exit_failure;
+  }
+  throw InputError("bench", args[0], "one of dem, law, fem");
 }
 
 const std::vector<Command>& commands() {
@@ -80,12 +83,15 @@ const std::vector<Command>& commands() {
        "Regenerates build/report/index.html from build/report/results.json and the stored case\n"
        "outputs in build/validation/, without rerunning anything.\n",
        run_report, nullptr},
-      {"bench", "run the benchmarks (DEM against LAMMPS, the law)",
+      {"bench", "run the benchmarks (DEM against LAMMPS, the law, the FEM cell)",
        "usage: enduring bench dem [--windows N] [--steps N] [--strain S]\n"
        "       enduring bench law [Google Benchmark options]\n"
+       "       enduring bench fem [--steps N] [--warmup N] [--no-speedup] [--maxwell]\n"
        "dem: the dense-shear case of issue #3 against Debian's LAMMPS in the same invocation\n"
        "(ENDURING_LAMMPS overrides the lmp command); law: one law update (issue #5).\n"
-       "The FEM benchmark (issue #6) is not built yet. Figures go to docs/performance.md.\n",
+       "fem: the Couette cell with the age-spectrum law (issue #6): time per step, AMG\n"
+       "iterations over three refinements, the law's share and state size, and the 2-rank\n"
+       "speed-up at 1.3e5 dofs (runs mpirun -np 2 itself). Figures go to docs/performance.md.\n",
        run_bench, nullptr},
   };
   return list;
