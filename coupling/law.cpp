@@ -47,9 +47,30 @@ double max_eigenvalue(const Mat3& s) {
   return Eigen::SelfAdjointEigenSolver<Mat3>(s, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff();
 }
 
-/// phi(x) = (1 - e^{-x})/x, accurate near x = 0.
+/// e^{-x}: the Taylor polynomial for |x| < 1e-3 (remainder x^7/7! < 2e-25, below round-off),
+/// which is what most factors of a small step need, std::exp otherwise.
+inline double exp_neg(double x) {
+  if (std::abs(x) < 1e-3)
+    return 1.0 - x * (1.0 - x * (0.5 - x * (1.0 / 6 - x * (1.0 / 24 - x * (1.0 / 120 - x / 720)))));
+  return std::exp(-x);
+}
+
+/// log(1 + y): the alternating series for |y| < 1e-3 (remainder y^9/9 < 1.2e-28), which is
+/// what the ratio of a cohort's ages over a small step needs, std::log1p otherwise.
+inline double log1p_small(double y) {
+  if (std::abs(y) < 1e-3)
+    return y *
+           (1.0 - y * (0.5 - y * (1.0 / 3 -
+                                  y * (0.25 - y * (0.2 - y * (1.0 / 6 - y * (1.0 / 7 - y / 8)))))));
+  return std::log1p(y);
+}
+
+/// phi(x) = (1 - e^{-x})/x, accurate near x = 0 (series to x^6 below 1e-3: remainder < 3e-25).
 double phi(double x) {
-  return std::abs(x) < 1e-4 ? 1.0 - x / 2.0 + x * x / 6.0 - x * x * x / 24.0 : -std::expm1(-x) / x;
+  if (std::abs(x) < 1e-3)
+    return 1.0 - x * (0.5 - x * (1.0 / 6 -
+                                 x * (1.0 / 24 - x * (1.0 / 120 - x * (1.0 / 720 - x / 5040)))));
+  return -std::expm1(-x) / x;
 }
 
 /// phi'(x) = (e^{-x}(1 + x) - 1)/x^2.
@@ -407,7 +428,7 @@ Law::RateIntegrals Law::integrate_rates(double a0, double a1, double gd, bool pe
     r.stress += gd / p_.c_s * length;
     r.d_population = r.d_stress = length / p_.c_s;
     if (perturbed) {
-      const double log_ratio = std::log1p(length / a);
+      const double log_ratio = log1p_small(length / a);
       r.population += p_.c_p * log_ratio;
       r.stress += p_.c_l() * log_ratio;
     }
@@ -465,24 +486,28 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
   // Relaxation factors of one step at integrated rates (l_g, l_S). Exact for constant rates:
   // S' = -r_S S + n0 e^{-r_g t} Pi gives S1 = e^{-l_S} S0 + n0 dt psi Pi, psi = e^{-l_S}
   // phi(l_g - l_S). Cohorts that stay inside a bin with age-independent rates share them.
+  // No default member initializers: the per-bin array is not cleared every step, only the
+  // ready flags are.
   struct Factors {
-    double decay = 0.0, survive = 0.0, psi = 0.0, phi = 0.0, x = 0.0;
-    RateIntegrals rate;
-    bool ready = false;
+    double decay, survive, psi, phi, x, d_stress, d_population;
   };
   auto factors_of = [&](const RateIntegrals& r) {
     Factors f;
-    f.rate = r;
-    f.decay = std::exp(-r.stress);
-    f.survive = std::exp(-r.population);
+    f.d_stress = r.d_stress;
+    f.d_population = r.d_population;
+    f.decay = exp_neg(r.stress);
+    f.survive = exp_neg(r.population);
     f.x = r.population - r.stress;
     f.phi = phi(f.x);
     f.psi = f.decay * f.phi;
-    f.ready = true;
     return f;
   };
   std::array<Factors, max_bins> shared;
+  std::array<bool, max_bins> ready{};
 
+  // R_mid^T D R_mid = R^T (Q1^T D Q1) R and R_{n+1} = (Q2 Q1) R: two products per step instead
+  // of two per cohort.
+  const Mat3 D1 = Q1.transpose() * D * Q1, QQ = Q2 * Q1;
   Mat6 dP, scratch;
   for (Cohort& c : s.cohorts) {
     const std::size_t k = bin_of(c.age);
@@ -490,20 +515,22 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     Factors local;
     const Factors* f = &local;
     if (inside && rates_age_independent(k, perturbed)) {
-      if (!shared[k].ready)
+      if (!ready[k]) {
         shared[k] = factors_of(integrate_rates(c.age, c.age + dt, gd, perturbed, k));
+        ready[k] = true;
+      }
       f = &shared[k];
     } else {
       local = factors_of(integrate_rates(c.age, c.age + dt, gd, perturbed, k));
     }
     const Mat6& G = inside ? stiffness_[k] : mean_stiffness(c.age, c.age + dt, k, scratch);
-    const Mat3 R_mid = Q1 * c.R;
-    const Vec6 load = G * local_stretching(R_mid, D); // Pi / n = G : D in the cohort frame
+    const Vec6 load = G * local_stretching(c.R, D1); // Pi / n = G : D in the cohort frame
     const Mat3 S0 = c.S;
     const double n0 = c.n;
     c.S = f->decay * S0 + (n0 * dt * f->psi) * mandel::mat(load);
     c.n *= f->survive;
-    c.R = Q2 * R_mid;
+    const Mat3 R0 = c.R;
+    c.R = QQ * R0;
     c.age += dt;
     c.age_lo += dt;
     c.age_hi += dt;
@@ -513,11 +540,10 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     if (tangent) {
       const double d = dphi(f->x);
       const double dpsi_dS = -f->decay * (f->phi + d), dpsi_dg = f->decay * d;
-      const Vec6 per_gd =
-          -f->decay * f->rate.d_stress * mandel::vec(S0) +
-          n0 * dt * (dpsi_dS * f->rate.d_stress + dpsi_dg * f->rate.d_population) * load;
+      const Vec6 per_gd = -f->decay * f->d_stress * mandel::vec(S0) +
+                          n0 * dt * (dpsi_dS * f->d_stress + dpsi_dg * f->d_population) * load;
       Mat6 dS = per_gd * dgd_dD.transpose() +
-                (n0 * dt * f->psi) * G * mandel::rotation(R_mid.transpose());
+                (n0 * dt * f->psi) * G * mandel::rotation(Mat3(Q1 * R0).transpose());
       if (clamp)
         dS = dP * dS;
       *tangent += mandel::rotation(c.R) * dS;
@@ -592,9 +618,13 @@ void Law::merge(State& s, bool perturbed) const {
     return std::floor((s.time - x.age) / (0.5 * (p_.partition.upper(k) - p_.partition.lower(k))));
   };
   auto& c = s.cohorts;
+  // Under the slow rates of Eqs. 24-25 long-age cohorts never merge: skip their bin lookup.
+  const bool slow = perturbed && !(p_.c_p == 0.0 && p_.c_f == 0.0);
+  const double long_start = p_.long_bins > 0 ? p_.partition.lower(p_.short_bins())
+                                             : std::numeric_limits<double>::infinity();
   std::size_t out = 0;
   for (std::size_t i = 0; i < c.size(); ++i) {
-    if (out > 0) {
+    if (out > 0 && !(slow && c[i].age_lo >= long_start)) {
       Cohort& older = c[out - 1];
       const std::size_t k = bin_of(c[i].age_lo);
       if (older.age_hi < upper_[k] && rates_age_independent(k, perturbed) &&

@@ -2,3 +2,7 @@
 add_executable(test_coupling test_law.cpp test_law_prm.cpp)
 target_link_libraries(test_coupling PRIVATE enduring::coupling GTest::gtest_main enduring_warnings)
 enduring_add_test(coupling test_coupling LABELS quick)
+# the calibration (`enduring fit`): exact steady state, NNLS, synthetic round trips, bad input.
+add_executable(test_fit test_fit.cpp)
+target_link_libraries(test_fit PRIVATE enduring::coupling GTest::gtest_main enduring_warnings)
+enduring_add_test(fit test_fit LABELS quick)

@@ -4,6 +4,7 @@
 #include "bench/dem_bench.hpp"
 #include "common/error.hpp"
 #include "common/version.hpp"
+#include "coupling/fit.hpp"
 #include "coupling/point.hpp"
 #include "dem/run/dem_main.hpp"
 #include "dem/stats/spectra_main.hpp"
@@ -59,8 +60,14 @@ const std::vector<Command>& commands() {
        "carried by old contacts; --csv exports one dataset.\n",
        dem::stats::spectra_main, nullptr},
       {"fit", "calibrate the age-spectrum law from run files: run.h5... -> law.prm",
-       "usage: enduring fit RUN.h5 [RUN.h5 ...] -o LAW.prm\n", nullptr,
-       "the law's calibration (coupling/, issue #5)"},
+       "usage: enduring fit RUN.h5 [RUN.h5 ...] -o LAW.prm [--long-age A]\n"
+       "       [--stiffness fabric|isotropic] [--objective-rate jaumann|green-naghdi]\n"
+       "       [--stress-rate measured|population] [--tangential-ratio X] [--c-p X]\n"
+       "       [--c-f X] [--min-shear-rate X] [--quiet]\n"
+       "Fits the law's rates, c_s (Eq. 23), formation rate, stiffness scales and onset stress\n"
+       "to the age statistics of steady-shear run files (one or several shear rates), writes\n"
+       "LAW.prm with the uncertainties as comments and prints the fit report.\n",
+       law::fit_main, nullptr},
       {"point", "drive the law at a material point: law.prm + schedule -> point.h5",
        "usage: enduring point LAW.prm SCHEDULE.prm [-o POINT.h5]\n"
        "Runs the age-spectrum law in simple shear under the schedule of SCHEDULE.prm (subsection\n"

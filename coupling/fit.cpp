@@ -1,0 +1,1242 @@
+#include "coupling/fit.hpp"
+
+#include "common/error.hpp"
+#include "common/hdf5.hpp"
+#include "coupling/law_prm.hpp"
+
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <iomanip>
+#include <sstream>
+
+namespace enduring::law {
+
+namespace {
+
+using cd = std::complex<double>;
+using Vec6c = Eigen::Matrix<cd, 6, 1>;
+using Mat6c = Eigen::Matrix<cd, 6, 6>;
+constexpr double inf = std::numeric_limits<double>::infinity();
+constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+
+std::string show(double v, int precision = 6) {
+  std::ostringstream o;
+  o.precision(precision);
+  o << v;
+  return o.str();
+}
+
+// ------------------------------------------------------------- exact integrals in age
+
+/// phi1(z) = (e^z - 1)/z, accurate near 0.
+cd phi1(cd z) {
+  if (std::abs(z) < 1e-3)
+    return 1.0 + z * (0.5 + z * (1.0 / 6 + z * (1.0 / 24 + z / 120.0)));
+  return (std::exp(z) - 1.0) / z;
+}
+
+/// E1(z, h) = int_0^h e^{z u} du (h may be infinite when Re z < 0).
+cd E1(cd z, double h) {
+  return std::isinf(h) ? -1.0 / z : h * phi1(z * h);
+}
+
+/// G(a, b, h) = int_0^h e^{a u} E1(b - a, u) du = (E1(b, h) - E1(a, h))/(b - a), the divided
+/// difference h^2 exp[h a, h b, 0]: the (0, 2) entry of exp(h [[a, 1, 0], [0, b, 1], [0, 0, 0]])
+/// (scaling and squaring, no cancellation when a ~ b or a, b ~ 0). Infinite h: 1/(a b).
+cd G2(cd a, cd b, double h) {
+  if (std::isinf(h))
+    return 1.0 / (a * b);
+  if (std::abs(b - a) * h > 0.05) // well separated: the quotient loses < 1e-13
+    return (E1(b, h) - E1(a, h)) / (b - a);
+  Eigen::Matrix3cd T = Eigen::Matrix3cd::Zero();
+  T(0, 0) = h * a;
+  T(1, 1) = h * b;
+  T(0, 1) = T(1, 2) = h;
+  const double norm = T.cwiseAbs().rowwise().sum().maxCoeff();
+  int squarings = norm > 0.5 ? static_cast<int>(std::ceil(std::log2(norm / 0.5))) : 0;
+  T /= std::ldexp(1.0, squarings);
+  Eigen::Matrix3cd term = Eigen::Matrix3cd::Identity(), sum = term;
+  for (int k = 1; k <= 16; ++k) { // ||T|| <= 0.5: remainder below 0.5^17/17! ~ 2e-20
+    term = (term * T) / double(k);
+    sum += term;
+  }
+  for (int s = 0; s < squarings; ++s)
+    sum = sum * sum;
+  return sum(0, 2);
+}
+
+// ------------------------------------------------------------------- steady spectrum
+
+/// What the steady state needs: per-bin rates (full partition), the formation rate, the
+/// stretching and the cohort spin (zero for Green-Naghdi) and the unit stiffnesses.
+struct SteadyInputs {
+  const AgePartition* partition = nullptr;
+  std::vector<double> rg, rs; ///< population and stress rates per bin
+  double nu = 0.0;            ///< formation rate [contacts / volume / time]
+  double gd = 0.0;            ///< gamma_dot_eq (the onset stress scales with it)
+  Mat3 D = Mat3::Zero(), W = Mat3::Zero();
+  const std::vector<Mat6>* G = nullptr; ///< nullptr: populations and mean ages only
+};
+
+/// Steady state, linear in the stiffness scales and the onset stress:
+/// Mandel S_k = scale.block(6k, 0, 6, K) g + onset.block(6k, 0, 6, 6) vec(T_on).
+struct SteadyBasis {
+  std::vector<double> n, mean_age;
+  Eigen::MatrixXd scale, onset;
+};
+
+// Derivation (docs/theory.md "Calibration"): a contact born at age 0 carries, in its cohort's
+// frame R(a) = exp(W a), the stress density s~ with ds~/da = -r_S s~ + p(a) G_k : (R^T D R),
+// s~(0) = nu gamma_dot_eq T_on, population p(a) = nu exp(-int r_g); spatial s = M(a) s~ with
+// M(a) = exp(Wm a) the Mandel rotation. With Wm = U diag(lambda) U^-1 every bin integral is a
+// sum of complex exponentials, integrated exactly by E1 and G2.
+SteadyBasis steady_basis(const SteadyInputs& in) {
+  const AgePartition& part = *in.partition;
+  const std::size_t K = part.size();
+  const Mat6 Wm = mandel::matrix_of([&](const Mat3& x) { return Mat3(in.W * x - x * in.W); });
+  Mat6c U = Mat6c::Identity(), Ui = Mat6c::Identity();
+  Vec6c lam = Vec6c::Zero();
+  if (Wm.norm() > 0.0) {
+    Eigen::ComplexEigenSolver<Mat6c> es(Wm.cast<cd>());
+    U = es.eigenvectors();
+    lam = es.eigenvalues();
+    Ui = U.inverse();
+  }
+  SteadyBasis out;
+  out.n.resize(K);
+  out.mean_age.resize(K);
+  out.onset = Eigen::MatrixXd::Zero(6 * K, 6);
+  std::vector<Mat6> O(K);
+  std::vector<double> p0(K), LS(K), lo(K), h(K);
+  double p = in.nu, ls = 0.0;
+  for (std::size_t k = 0; k < K; ++k) {
+    lo[k] = part.lower(k);
+    h[k] = k + 1 == K ? inf : part.upper(k) - lo[k];
+    p0[k] = p;
+    LS[k] = ls;
+    const double rg = in.rg[k], rs = in.rs[k];
+    const double len = E1(-rg, h[k]).real();
+    out.n[k] = p * len;
+    out.mean_age[k] = lo[k] + G2(-rg, -rg, h[k]).real() / len;
+    Vec6c diag;
+    for (int i = 0; i < 6; ++i)
+      diag(i) = std::exp(lam(i) * lo[k]) * E1(lam(i) - rs, h[k]);
+    O[k] = (U * diag.asDiagonal() * Ui).real();
+    out.onset.block(6 * long(k), 0, 6, 6) = in.nu * in.gd * std::exp(-ls) * O[k];
+    if (k + 1 < K) {
+      p *= std::exp(-rg * h[k]);
+      ls += rs * h[k];
+    }
+  }
+  if (!in.G)
+    return out;
+  out.scale = Eigen::MatrixXd::Zero(6 * K, K);
+  const Vec6c dp = Ui * mandel::vec(in.D).cast<cd>();
+  for (std::size_t m = 0; m < K; ++m) {
+    const double rg = in.rg[m], rs = in.rs[m];
+    const Mat6c H = Ui * (*in.G)[m].cast<cd>() * U;
+    Vec6c c, y_end, own;
+    for (int j = 0; j < 6; ++j)
+      c(j) = p0[m] * dp(j) * std::exp(-lam(j) * lo[m]);
+    for (int i = 0; i < 6; ++i) {
+      cd sum = 0.0;
+      for (int j = 0; j < 6; ++j)
+        sum += H(i, j) * c(j) * G2(lam(i) - rs, lam(i) - lam(j) - rg, h[m]);
+      own(i) = std::exp(lam(i) * lo[m]) * sum;
+    }
+    out.scale.block(6 * long(m), long(m), 6, 1) = (U * own).real();
+    if (m + 1 == K)
+      continue;
+    for (int j = 0; j < 6; ++j)
+      y_end(j) = c(j) * std::exp(-rs * h[m]) * E1(rs - rg - lam(j), h[m]);
+    const Vec6 carried = (*in.G)[m] * (U * y_end).real(); // cohort frame, at the bin's end
+    const double ls_end = LS[m] + rs * h[m];
+    for (std::size_t k = m + 1; k < K; ++k)
+      out.scale.block(6 * long(k), long(m), 6, 1) = std::exp(-(LS[k] - ls_end)) * O[k] * carried;
+  }
+  return out;
+}
+
+Mat3 simple_shear_L(double rate) {
+  Mat3 L = Mat3::Zero();
+  L(0, 2) = rate;
+  return L;
+}
+
+/// The inputs for parameters p at shear rate gamma_dot (p need not be valid).
+SteadyInputs inputs_of(const Parameters& p, double rate, const std::vector<Mat6>* G) {
+  SteadyInputs in;
+  in.partition = &p.partition;
+  const Mat3 L = simple_shear_L(rate);
+  in.D = sym(L);
+  in.W = p.objective_rate == ObjectiveRate::jaumann ? skew(L) : Mat3::Zero();
+  in.gd = equivalent_shear_rate(in.D, p.shear_rate_min);
+  in.nu = p.formation_rate(in.gd);
+  const std::size_t K = p.bins(), ns = p.short_bins();
+  in.rg.resize(K);
+  in.rs.resize(K);
+  for (std::size_t k = 0; k < K; ++k) {
+    in.rg[k] = k < ns ? p.population_rate[k] : in.gd / p.c_s;
+    in.rs[k] = k < ns ? p.stress_rate[k] : in.gd / p.c_s;
+  }
+  in.G = G;
+  return in;
+}
+
+SteadySpectrum spectrum_of(const Parameters& p, double rate, const std::vector<Mat6>& G) {
+  const SteadyInputs in = inputs_of(p, rate, &G);
+  const SteadyBasis b = steady_basis(in);
+  const std::size_t K = p.bins();
+  Eigen::VectorXd g(static_cast<Eigen::Index>(K));
+  for (std::size_t k = 0; k < K; ++k)
+    g(long(k)) = p.stiffness_scale[k];
+  const Eigen::VectorXd v = b.scale * g + b.onset * mandel::vec(p.onset_stress);
+  SteadySpectrum s;
+  s.n = b.n;
+  s.mean_age = b.mean_age;
+  for (std::size_t k = 0; k < K; ++k)
+    s.S.push_back(mandel::mat(v.segment<6>(6 * long(k))));
+  return s;
+}
+
+std::vector<Mat6> unit_stiffness_of(Parameters p) {
+  p.stiffness_scale.assign(p.bins(), 1.0);
+  const Law law(p);
+  std::vector<Mat6> G;
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    G.push_back(law.stiffness(k));
+  return G;
+}
+
+// ------------------------------------------------------------------------- fabric
+
+int pair_index(int i, int j) {
+  if (i > j)
+    std::swap(i, j);
+  if (i == j)
+    return i;
+  return i == 1 ? 3 : (j == 2 ? 4 : 5); // (1,2) -> 3, (0,2) -> 4, (0,1) -> 5
+}
+
+/// The fabric turned by R: <n n> -> R <n n> R^T, <n n n n> likewise.
+Fabric rotate(const Fabric& f, const Mat3& R) {
+  Fabric out;
+  out.nn = sym(Mat3(R * f.nn * R.transpose()));
+  const Mat6 M = mandel::rotation(R);
+  const Mat6 N = M * f.nnnn_mandel() * M.transpose();
+  for (int m = 0; m < 15; ++m) {
+    const char* o = Fabric::nnnn_order[m];
+    const int I = pair_index(o[0] - 'x', o[1] - 'x'), J = pair_index(o[2] - 'x', o[3] - 'x');
+    const double w = (I >= 3 ? mandel::sqrt2 : 1.0) * (J >= 3 ? mandel::sqrt2 : 1.0);
+    out.nnnn[std::size_t(m)] = N(I, J) / w;
+  }
+  return out;
+}
+
+Mat3 cohort_rotation(ObjectiveRate rate, double shear_rate, double age) {
+  if (rate != ObjectiveRate::jaumann)
+    return Mat3::Identity();
+  return spin_rotation(skew(simple_shear_L(shear_rate)), age);
+}
+
+// ------------------------------------------------------------------ statistics
+
+/// The normal quantile at probability q in (0, 1) (Newton on erf).
+double normal_quantile(double q) {
+  double z = 0.0;
+  for (int it = 0; it < 60; ++it) {
+    const double f = 0.5 * std::erfc(-z / std::sqrt(2.0)) - q;
+    const double df = std::exp(-0.5 * z * z) / std::sqrt(2.0 * M_PI);
+    const double step = f / df;
+    z -= std::clamp(step, -1.0, 1.0);
+    if (std::abs(step) < 1e-14)
+      break;
+  }
+  return z;
+}
+
+bool usable(double v, double s) {
+  return std::isfinite(v) && std::isfinite(s) && s > 0.0;
+}
+
+/// Standard error of a measured breakage rate: the run file's, else Poisson from the counts
+/// (at least one break) over the exposure.
+double hazard_sigma(const CalibrationRun& r, std::size_t k) {
+  const double s = r.hazard_error[k];
+  if (std::isfinite(s) && s > 0.0)
+    return s;
+  if (k < r.exposure.size() && r.exposure[k] > 0.0)
+    return std::sqrt(std::max(r.breaks[k], 1.0)) / r.exposure[k];
+  return nan;
+}
+
+/// Symmetric tensor component c (xx, yy, zz, yz, xz, xy) and its Mandel factor.
+constexpr int comp_i[6] = {0, 1, 2, 1, 0, 0}, comp_j[6] = {0, 1, 2, 2, 2, 1};
+const char* const comp_name[6] = {"xx", "yy", "zz", "yz", "xz", "xy"};
+double mandel_factor(int c) {
+  return c < 3 ? 1.0 : 1.0 / mandel::sqrt2;
+}
+
+/// The onset rays E_r (flow frame): onset = -sum t_r E_r with t_r >= 0 is compressive.
+std::vector<Mat3> onset_rays() {
+  const Vec3 x(1, 0, 0), y(0, 1, 0), z(0, 0, 1);
+  const Vec3 plus = (x + z) / std::sqrt(2.0), minus = (x - z) / std::sqrt(2.0);
+  std::vector<Mat3> rays;
+  for (const Vec3& n : {x, y, z, plus, minus})
+    rays.push_back(n * n.transpose());
+  return rays;
+}
+
+/// Least squares on the given columns only (the rest 0).
+Eigen::VectorXd solve_on(const Eigen::MatrixXd& A, const Eigen::VectorXd& b,
+                         const std::vector<int>& cols) {
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(A.cols());
+  if (cols.empty())
+    return x;
+  Eigen::MatrixXd Ap(A.rows(), long(cols.size()));
+  for (std::size_t i = 0; i < cols.size(); ++i)
+    Ap.col(long(i)) = A.col(cols[i]);
+  const Eigen::VectorXd z = Ap.colPivHouseholderQr().solve(b);
+  for (std::size_t i = 0; i < cols.size(); ++i)
+    x(cols[i]) = z(long(i));
+  return x;
+}
+
+} // namespace
+
+// ------------------------------------------------------------------------- public
+
+double Residual::per_dof() const {
+  const long dof = long(points) - long(parameters);
+  return dof > 0 ? chi2 / double(dof) : nan;
+}
+
+Mat3 SteadySpectrum::total() const {
+  Mat3 t = Mat3::Zero();
+  for (const Mat3& s : S)
+    t += s;
+  return t;
+}
+
+SteadySpectrum steady_spectrum(const Parameters& p, double shear_rate) {
+  p.validate();
+  return spectrum_of(p, shear_rate, unit_stiffness_of(p));
+}
+
+Eigen::VectorXd nnls(const Eigen::MatrixXd& A, const Eigen::VectorXd& b) {
+  // Lawson & Hanson (1974), Ch. 23: grow the passive set P by the most violated gradient
+  // component; solve the unconstrained problem on P; if a passive variable would go negative,
+  // step back to the boundary and drop it. Columns are scaled to unit norm for the solves.
+  const long n = A.cols();
+  Eigen::VectorXd scale(n);
+  Eigen::MatrixXd As = A;
+  for (long j = 0; j < n; ++j) {
+    scale(j) = A.col(j).norm();
+    if (scale(j) > 0.0)
+      As.col(j) /= scale(j);
+  }
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
+  std::vector<bool> passive(std::size_t(n), false);
+  const double tol = 1e-12 * std::max(1.0, b.norm());
+  for (int outer = 0; outer < 3 * n + 10; ++outer) {
+    const Eigen::VectorXd w = As.transpose() * (b - As * x);
+    long best = -1;
+    for (long j = 0; j < n; ++j)
+      if (!passive[std::size_t(j)] && scale(j) > 0.0 && w(j) > tol && (best < 0 || w(j) > w(best)))
+        best = j;
+    if (best < 0)
+      break;
+    passive[std::size_t(best)] = true;
+    for (int inner = 0; inner < 3 * n + 10; ++inner) {
+      std::vector<int> cols;
+      for (long j = 0; j < n; ++j)
+        if (passive[std::size_t(j)])
+          cols.push_back(int(j));
+      const Eigen::VectorXd z = solve_on(As, b, cols);
+      bool feasible = true;
+      double alpha = 1.0;
+      for (int j : cols)
+        if (z(j) <= 0.0) {
+          feasible = false;
+          alpha = std::min(alpha, x(j) / (x(j) - z(j)));
+        }
+      if (feasible) {
+        x = z;
+        break;
+      }
+      x += alpha * (z - x);
+      for (int j : cols)
+        if (x(j) <= 1e-15 * (1.0 + std::abs(z(j)))) {
+          x(j) = 0.0;
+          passive[std::size_t(j)] = false;
+        }
+    }
+  }
+  for (long j = 0; j < n; ++j)
+    x(j) = scale(j) > 0.0 ? std::max(0.0, x(j)) / scale(j) : 0.0;
+  return x;
+}
+
+CalibrationRun forward_run(const Parameters& p, double shear_rate) {
+  p.validate();
+  const std::vector<Mat6> G = unit_stiffness_of(p);
+  const SteadyInputs in = inputs_of(p, shear_rate, &G);
+  const SteadySpectrum s = spectrum_of(p, shear_rate, G);
+  const SteadyBasis b = steady_basis(in);
+  const std::size_t K = p.bins();
+  CalibrationRun r;
+  r.source = "forward model, gamma_dot = " + show(shear_rate);
+  r.shear_rate = shear_rate;
+  r.partition = p.partition;
+  r.tail_start = p.partition.lower(p.short_bins());
+  r.kt_ratio = p.tangential_ratio;
+  r.n = s.n;
+  r.S = s.S;
+  r.hazard = in.rg;
+  r.stress_rate = in.rs;
+  const Eigen::VectorXd onset = b.onset * mandel::vec(p.onset_stress);
+  for (std::size_t k = 0; k < K; ++k) {
+    r.S_dashpot.push_back(mandel::mat(onset.segment<6>(6 * long(k))));
+    r.fabric.push_back(
+        rotate(p.fabric[k], cohort_rotation(p.objective_rate, shear_rate, s.mean_age[k])));
+  }
+  r.n_error.assign(K, 0.0);
+  r.S_error.assign(K, Mat3::Zero());
+  r.S_dashpot_error.assign(K, Mat3::Zero());
+  r.hazard_error.assign(K, 0.0);
+  r.stress_rate_error.assign(K, 0.0);
+  r.breaks.assign(K, 0.0);
+  r.exposure.assign(K, 0.0);
+  r.formation = in.nu;
+  r.formation_error = 0.0;
+  return r;
+}
+
+// ------------------------------------------------------------------------ reading
+
+CalibrationRun read_calibration_run(const std::string& path) {
+  h5::quiet_errors();
+  h5::File file = [&] {
+    try {
+      return h5::File::open_read(path);
+    } catch (const h5::Error&) {
+      throw InputError(path + ": cannot open it as an HDF5 run file");
+    }
+  }();
+  const std::string group = "age_statistics";
+  if (!file.has(group))
+    throw InputError(path + ": missing /age_statistics (the contact-age statistics of `enduring "
+                            "dem` with Age statistics/Enabled = true)");
+  const h5::Location g = file.open_group(group);
+  const std::vector<std::string> with_error = {"spectrum/n",
+                                               "spectrum/S",
+                                               "spectrum/S_dashpot",
+                                               "spectrum/breakage_rate",
+                                               "spectrum/inverse_tau_S_pressure",
+                                               "rates/formation"};
+  std::vector<std::string> needed = {"age_partition/edges", "spectrum/breaks", "spectrum/exposure",
+                                     "spectrum/fabric2", "spectrum/fabric4"};
+  for (const auto& d : with_error) {
+    needed.push_back(d);
+    needed.push_back(d + "_error");
+  }
+  std::string missing;
+  for (const auto& d : needed)
+    if (!g.has(d))
+      missing += (missing.empty() ? "" : ", ") + ("/" + group + "/" + d);
+  for (const char* a : {"shear_rate", "particles", "volume", "tail_start"})
+    if (!g.has_attr(a))
+      missing += (missing.empty() ? "" : ", ") + ("/" + group + "@" + a);
+  if (!missing.empty())
+    throw InputError(path + ": missing " + missing +
+                     " (needed by enduring fit; written by `enduring dem` with the age "
+                     "statistics on and Blocks >= 2)");
+
+  CalibrationRun r;
+  r.source = path;
+  r.partition = AgePartition::read(g, "age_partition");
+  const std::size_t K = r.partition.size();
+  auto read = [&](const std::string& name, std::size_t per_bin) {
+    h5::Shape shape;
+    std::vector<double> v = g.read<double>(name, &shape);
+    if (v.size() != K * per_bin || shape.empty() || shape[0] != K)
+      throw InputError(path + ": /" + group + "/" + name + " has " + std::to_string(v.size()) +
+                       " values; expected " + std::to_string(K * per_bin) + " (" +
+                       std::to_string(K) + " age bins)");
+    return v;
+  };
+  auto tensors = [&](const std::string& name) {
+    const std::vector<double> v = read(name, 9);
+    std::vector<Mat3> out(K);
+    for (std::size_t k = 0; k < K; ++k)
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j)
+          out[k](i, j) = v[9 * k + 3 * std::size_t(i) + std::size_t(j)];
+    return out;
+  };
+  r.shear_rate = g.attr_double("shear_rate");
+  if (!(std::isfinite(r.shear_rate) && r.shear_rate > 0.0))
+    throw InputError(path + ": /age_statistics@shear_rate", show(r.shear_rate),
+                     "> 0: the calibration needs windows of steady shear");
+  r.tail_start = g.attr_double("tail_start");
+  r.volume = g.attr_double("volume");
+  const double particles = double(g.attr_int("particles"));
+  if (file.has("constants") && file.open_group("constants").has_attr("kt_ratio"))
+    r.kt_ratio = file.open_group("constants").attr_double("kt_ratio");
+  r.n = read("spectrum/n", 1);
+  r.n_error = read("spectrum/n_error", 1);
+  r.S = tensors("spectrum/S");
+  r.S_error = tensors("spectrum/S_error");
+  r.S_dashpot = tensors("spectrum/S_dashpot");
+  r.S_dashpot_error = tensors("spectrum/S_dashpot_error");
+  r.hazard = read("spectrum/breakage_rate", 1);
+  r.hazard_error = read("spectrum/breakage_rate_error", 1);
+  r.breaks = read("spectrum/breaks", 1);
+  r.exposure = read("spectrum/exposure", 1);
+  r.stress_rate = read("spectrum/inverse_tau_S_pressure", 1);
+  r.stress_rate_error = read("spectrum/inverse_tau_S_pressure_error", 1);
+  const std::vector<Mat3> f2 = tensors("spectrum/fabric2");
+  const std::vector<double> f4 = read("spectrum/fabric4", 15);
+  // fabric4 is stored as the components i <= j <= k <= l in lexicographic order (docs/hdf5.md).
+  std::vector<std::array<int, 3>> stored;
+  for (int i = 0; i < 3; ++i)
+    for (int j = i; j < 3; ++j)
+      for (int k = j; k < 3; ++k)
+        for (int l = k; l < 3; ++l) {
+          std::array<int, 3> count{0, 0, 0};
+          ++count[std::size_t(i)], ++count[std::size_t(j)], ++count[std::size_t(k)],
+              ++count[std::size_t(l)];
+          stored.push_back(count);
+        }
+  for (std::size_t k = 0; k < K; ++k) {
+    Fabric f;
+    if (f2[k].allFinite() && std::abs(f2[k].trace() - 1.0) < 1e-6) {
+      f.nn = sym(f2[k]);
+      for (int m = 0; m < 15; ++m) {
+        std::array<int, 3> want{0, 0, 0};
+        for (int q = 0; q < 4; ++q)
+          ++want[std::size_t(Fabric::nnnn_order[m][q] - 'x')];
+        const auto at = std::find(stored.begin(), stored.end(), want) - stored.begin();
+        f.nnnn[std::size_t(m)] = f4[15 * k + std::size_t(at)];
+      }
+    }
+    r.fabric.push_back(f); // isotropic where the bin had no contacts
+  }
+  const double fr = g.read<double>("rates/formation")[0];
+  const double fe = g.read<double>("rates/formation_error")[0];
+  // rates/formation is per particle (2 F / (N T)); the law's is per volume, F / (V T).
+  r.formation = fr * particles / (2.0 * r.volume);
+  r.formation_error = fe * particles / (2.0 * r.volume);
+  if (g.has("tail/c_s")) {
+    const auto c = g.read<double>("tail/c_s");
+    if (c.size() == 3) {
+      r.c_s_tail = c[0];
+      r.c_s_tail_lo = c[1];
+      r.c_s_tail_hi = c[2];
+    }
+  }
+  return r;
+}
+
+// ------------------------------------------------------------------ calibration
+
+Parameters Calibration::parameters_of(const Eigen::VectorXd& th) const {
+  Parameters p = parameters;
+  const std::size_t ns = short_bins, K = p.bins();
+  for (std::size_t k = 0; k < ns; ++k) {
+    p.population_rate[k] = th(long(k));
+    p.stress_rate[k] = th(long(ns + k));
+  }
+  p.c_s = 1.0 / th(long(2 * ns));
+  p.formation_rest = 0.0;
+  p.formation_coefficient = std::exp(th(long(2 * ns + 1)));
+  p.formation_exponent = th(long(2 * ns + 2));
+  const std::size_t n1 = 2 * ns + 3;
+  for (std::size_t k = 0; k < K; ++k)
+    p.stiffness_scale[k] = th(long(n1 + k));
+  p.onset_stress.setZero();
+  for (std::size_t r = 0; r < onset_rays.size(); ++r)
+    p.onset_stress -= th(long(n1 + K + r)) * onset_rays[r];
+  return p;
+}
+
+namespace {
+
+/// The stage-2 problem: weighted rows of the spectrum data and their design at given rates.
+struct SpectrumRows {
+  struct Row {
+    std::size_t run, bin;
+    int comp;
+    double value, sigma;
+  };
+  std::vector<Row> rows;
+};
+
+SpectrumRows spectrum_rows(const std::vector<CalibrationRun>& runs) {
+  SpectrumRows s;
+  for (std::size_t j = 0; j < runs.size(); ++j)
+    for (std::size_t k = 0; k < runs[j].partition.size(); ++k)
+      for (int c = 0; c < 6; ++c) {
+        const int a = comp_i[c], b = comp_j[c];
+        const Mat3 &S = runs[j].S[k], &E = runs[j].S_error[k];
+        const double v = 0.5 * (S(a, b) + S(b, a)), e = 0.5 * (E(a, b) + E(b, a));
+        if (usable(v, e))
+          s.rows.push_back({j, k, c, v, e});
+      }
+  return s;
+}
+
+} // namespace
+
+Calibration calibrate(const std::vector<CalibrationRun>& runs, const CalibrationOptions& o) {
+  if (runs.empty())
+    throw InputError("enduring fit: no run files given");
+  const AgePartition& part = runs[0].partition;
+  const std::size_t K = part.size();
+  for (const CalibrationRun& r : runs) {
+    if (!(r.partition == part))
+      throw InputError(r.source + ": age partition", r.partition.to_string(),
+                       "the same partition in every run file (" + runs[0].source + " has " +
+                           part.to_string() + ")");
+    if (!(std::isfinite(r.shear_rate) && r.shear_rate > 0.0))
+      throw InputError(r.source + ": shear rate", show(r.shear_rate), "> 0 (steady shear)");
+    const bool sizes = r.n.size() == K && r.n_error.size() == K && r.S.size() == K &&
+                       r.S_error.size() == K && r.hazard.size() == K &&
+                       r.hazard_error.size() == K && r.stress_rate.size() == K &&
+                       r.stress_rate_error.size() == K && r.fabric.size() == K &&
+                       r.breaks.size() == K && r.exposure.size() == K;
+    if (!sizes)
+      throw InputError(r.source + ": per-bin data", "sizes",
+                       "one value per bin of the partition (" + std::to_string(K) + ")");
+  }
+  const double long_age = std::isnan(o.long_age) ? runs[0].tail_start : o.long_age;
+  std::size_t long_bins = 0;
+  for (std::size_t k = 0; k < K; ++k)
+    if (part.lower(k) >= long_age * (1.0 - 1e-12))
+      ++long_bins;
+  if (!(long_bins >= 1 && long_bins + 1 <= K))
+    throw InputError("--long-age", show(long_age),
+                     "an age at or below the partition's last edge and above 0 (at least one "
+                     "short and one long bin): " +
+                         part.to_string());
+  const std::size_t ns = K - long_bins, n1 = 2 * ns + 3, nray = 5, n = n1 + K + nray;
+  const std::size_t J = runs.size();
+  const double z = normal_quantile(0.5 + 0.5 * o.confidence);
+
+  Calibration c;
+  c.short_bins = ns;
+  c.onset_rays = onset_rays();
+  c.confidence = o.confidence;
+  for (const auto& r : runs) {
+    c.shear_rates.push_back(r.shear_rate);
+    c.sources.push_back(r.source);
+  }
+  for (std::size_t k = 0; k < ns; ++k)
+    c.names.push_back("population rate " + std::to_string(k));
+  for (std::size_t k = 0; k < ns; ++k)
+    c.names.push_back("stress rate " + std::to_string(k));
+  c.names.push_back("1/c_s");
+  c.names.push_back("ln nu_1");
+  c.names.push_back("beta");
+  for (std::size_t k = 0; k < K; ++k)
+    c.names.push_back("stiffness scale " + std::to_string(k));
+  for (std::size_t r = 0; r < nray; ++r)
+    c.names.push_back("onset ray " + std::to_string(r));
+  Eigen::VectorXd theta = Eigen::VectorXd::Zero(long(n));
+  Eigen::MatrixXd C1 = Eigen::MatrixXd::Zero(long(n1), long(n1));
+  c.at_bound.assign(n, false);
+  std::vector<double> gd(J);
+  for (std::size_t j = 0; j < J; ++j)
+    gd[j] =
+        std::sqrt(runs[j].shear_rate * runs[j].shear_rate + o.shear_rate_min * o.shear_rate_min);
+
+  // ---- stage 1a: short-age breakage and stress-loss rates, weighted means over the runs
+  auto weighted_means = [&](bool stress, std::size_t offset, Residual& res) {
+    double chi2 = 0.0;
+    long dof = 0;
+    for (std::size_t k = 0; k < ns; ++k) {
+      double sw = 0.0, swx = 0.0;
+      std::vector<std::pair<double, double>> pts;
+      for (std::size_t j = 0; j < J; ++j) {
+        const CalibrationRun& r = runs[j];
+        double v = stress ? r.stress_rate[k] : r.hazard[k];
+        double s = stress ? r.stress_rate_error[k] : hazard_sigma(r, k);
+        if (stress && std::isfinite(v) && !(std::isfinite(s) && s > 0.0)) {
+          // No error of its own: the relative error of the breakage rate (same breaks).
+          const double sh = hazard_sigma(r, k);
+          s = r.hazard[k] > 0.0 && v > 0.0 ? v * sh / r.hazard[k] : sh;
+        }
+        if (!usable(v, s))
+          continue;
+        pts.push_back({v, s});
+        sw += 1.0 / (s * s);
+        swx += v / (s * s);
+      }
+      const long i = long(offset + k);
+      if (pts.empty()) {
+        if (stress) {
+          theta(i) = theta(long(k));
+          C1(i, i) = C1(long(k), long(k));
+          C1(i, long(k)) = C1(long(k), i) = C1(long(k), long(k));
+          c.notes.push_back("bin " + std::to_string(k) +
+                            ": no stress-loss rate measured; 1/tau_S = 1/tau_g");
+        } else {
+          c.notes.push_back("bin " + std::to_string(k) + ": no breakage data; rate 0");
+          c.at_bound[std::size_t(i)] = true;
+        }
+        continue;
+      }
+      const double mean = swx / sw;
+      for (const auto& [v, s] : pts)
+        chi2 += (v - mean) * (v - mean) / (s * s);
+      dof += long(pts.size()) - 1;
+      res.points += pts.size();
+      res.parameters += 1;
+      theta(i) = std::max(0.0, mean);
+      c.at_bound[std::size_t(i)] = mean <= 0.0;
+      C1(i, i) = 1.0 / sw;
+    }
+    res.chi2 = chi2;
+    const double birge = dof > 0 ? std::max(1.0, chi2 / double(dof)) : 1.0;
+    C1.block(long(offset), long(offset), long(ns), long(ns)) *= birge;
+  };
+  Residual res_g{"short-age breakage rates 1/tau_g,k (rate-independent)"};
+  Residual res_s{"short-age stress-loss rates 1/tau_S,k (pressure-weighted)"};
+  weighted_means(false, 0, res_g);
+  if (o.stress_rate_from_population) {
+    C1.block(long(ns), long(ns), long(ns), long(ns)) = C1.block(0, 0, long(ns), long(ns));
+    C1.block(long(ns), 0, long(ns), long(ns)) = C1.block(0, 0, long(ns), long(ns));
+    C1.block(0, long(ns), long(ns), long(ns)) = C1.block(0, 0, long(ns), long(ns));
+    for (std::size_t k = 0; k < ns; ++k) {
+      theta(long(ns + k)) = theta(long(k));
+      c.at_bound[ns + k] = c.at_bound[k];
+    }
+    res_s.quantity += " [not fitted: = 1/tau_g]";
+    res_s.fitted = false;
+    c.notes.push_back("short-age stress-loss rates set to the breakage rates (Eq. 13)");
+  } else {
+    weighted_means(true, ns, res_s);
+  }
+
+  // ---- stage 1b: Eq. 23 across bins and runs, 1/tau = x gamma_dot_eq with x = 1/c_s
+  {
+    double swg = 0.0, swgh = 0.0;
+    std::vector<std::array<double, 3>> pts;
+    for (std::size_t j = 0; j < J; ++j)
+      for (std::size_t k = ns; k < K; ++k) {
+        const double v = runs[j].hazard[k], s = hazard_sigma(runs[j], k);
+        if (!usable(v, s))
+          continue;
+        pts.push_back({v, s, gd[j]});
+        swg += gd[j] * gd[j] / (s * s);
+        swgh += gd[j] * v / (s * s);
+      }
+    const double x = swg > 0.0 ? swgh / swg : 0.0;
+    if (!(x > 0.0)) {
+      std::string files;
+      for (const auto& r : runs)
+        files += (files.empty() ? "" : ", ") + r.source;
+      throw InputError(files + ": no breaks of contacts older than " + show(long_age) +
+                       ": c_s (Eq. 23) cannot be fitted (a longer window, or a lower --long-age)");
+    }
+    Residual res{"long-age breakage rates, 1/tau = gamma_dot_eq/c_s (Eq. 23)"};
+    for (const auto& [v, s, g] : pts)
+      res.chi2 += (v - x * g) * (v - x * g) / (s * s);
+    res.points = pts.size();
+    res.parameters = 1;
+    const long dof = long(pts.size()) - 1;
+    theta(long(2 * ns)) = x;
+    C1(long(2 * ns), long(2 * ns)) =
+        (1.0 / swg) * (dof > 0 ? std::max(1.0, res.chi2 / double(dof)) : 1.0);
+    c.residuals.push_back(res_g);
+    c.residuals.push_back(res);
+    c.residuals.push_back(res_s);
+  }
+
+  // ---- stage 1c: formation rate nu = nu_1 gamma_dot_eq^beta, log-linear
+  {
+    std::vector<std::array<double, 3>> pts; // ln nu, sigma of ln nu, ln gd
+    for (std::size_t j = 0; j < J; ++j) {
+      const double v = runs[j].formation, s = runs[j].formation_error;
+      if (usable(v, s) && v > 0.0)
+        pts.push_back({std::log(v), s / v, std::log(gd[j])});
+    }
+    if (pts.empty())
+      throw InputError(runs[0].source + ": /age_statistics/rates/formation", "no usable value",
+                       "a formation rate > 0 with a standard error (Blocks >= 2)");
+    double lo = pts[0][2], hi = pts[0][2];
+    for (const auto& p : pts) {
+      lo = std::min(lo, p[2]);
+      hi = std::max(hi, p[2]);
+    }
+    const long i0 = long(2 * ns + 1), i1 = i0 + 1;
+    Residual res{"formation rate nu = nu_1 gamma_dot_eq^beta"};
+    res.points = pts.size();
+    if (hi - lo > 1e-6) {
+      Eigen::Matrix2d N = Eigen::Matrix2d::Zero();
+      Eigen::Vector2d rhs = Eigen::Vector2d::Zero();
+      for (const auto& [y, s, x] : pts) {
+        const Eigen::Vector2d a(1.0, x);
+        N += a * a.transpose() / (s * s);
+        rhs += a * y / (s * s);
+      }
+      const Eigen::Vector2d sol = N.ldlt().solve(rhs);
+      for (const auto& [y, s, x] : pts)
+        res.chi2 += std::pow((y - sol(0) - sol(1) * x) / s, 2);
+      res.parameters = 2;
+      const long dof = long(pts.size()) - 2;
+      const Eigen::Matrix2d cov =
+          N.inverse() * (dof > 0 ? std::max(1.0, res.chi2 / double(dof)) : 1.0);
+      theta(i0) = sol(0);
+      theta(i1) = sol(1);
+      C1.block(i0, i0, 2, 2) = cov;
+      if (!(sol(1) > 0.0))
+        throw InputError("formation rate", "exponent " + show(sol(1)),
+                         "a formation rate that grows with the shear rate (beta > 0)");
+    } else {
+      double sw = 0.0, swy = 0.0;
+      for (const auto& [y, s, x] : pts) {
+        sw += 1.0 / (s * s);
+        swy += (y - x) / (s * s);
+      }
+      theta(i0) = swy / sw;
+      theta(i1) = 1.0;
+      for (const auto& [y, s, x] : pts)
+        res.chi2 += std::pow((y - x - theta(i0)) / s, 2);
+      res.parameters = 1;
+      const long dof = long(pts.size()) - 1;
+      C1(i0, i0) = (1.0 / sw) * (dof > 0 ? std::max(1.0, res.chi2 / double(dof)) : 1.0);
+      c.notes.push_back("one shear rate: formation exponent beta = 1 (not fitted)");
+    }
+    c.residuals.push_back(res);
+  }
+
+  // ---- the law's structure: partition, rates, fabric (counter-rotated to the birth frame)
+  Parameters& p = c.parameters;
+  p = Parameters{};
+  p.partition = part;
+  p.long_bins = long_bins;
+  p.population_rate.assign(ns, 0.0);
+  p.stress_rate.assign(ns, 0.0);
+  p.stiffness = o.stiffness;
+  p.stiffness_scale.assign(K, 1.0);
+  p.objective_rate = o.objective_rate;
+  p.shear_rate_min = o.shear_rate_min;
+  p.c_p = o.c_p;
+  p.c_f = o.c_f;
+  p.tension_clamp = true;
+  if (std::isfinite(o.tangential_ratio)) {
+    p.tangential_ratio = o.tangential_ratio;
+  } else {
+    bool all = true;
+    for (const auto& r : runs)
+      all = all && std::isfinite(r.kt_ratio) && std::abs(r.kt_ratio - runs[0].kt_ratio) <= 1e-9;
+    p.tangential_ratio = all ? runs[0].kt_ratio : 0.0;
+    if (!all && o.stiffness == StiffnessModel::fabric)
+      c.notes.push_back("no common /constants@kt_ratio: tangential stiffness ratio 0");
+  }
+  p.fabric.assign(K, Fabric{});
+  c.theta = theta;
+  {
+    Parameters q = c.parameters_of(theta);
+    std::vector<double> wsum(K, 0.0);
+    std::vector<Fabric> mean(K);
+    for (auto& f : mean) {
+      f.nn.setZero();
+      f.nnnn.fill(0.0);
+    }
+    for (std::size_t j = 0; j < J; ++j) {
+      const SteadyBasis b = steady_basis(inputs_of(q, runs[j].shear_rate, nullptr));
+      for (std::size_t k = 0; k < K; ++k) {
+        const double w = runs[j].n[k] * runs[j].volume;
+        if (!(w > 0.0) || !std::isfinite(w))
+          continue;
+        const Fabric f = rotate(
+            runs[j].fabric[k],
+            cohort_rotation(o.objective_rate, runs[j].shear_rate, b.mean_age[k]).transpose());
+        mean[k].nn += w * f.nn;
+        for (int m = 0; m < 15; ++m)
+          mean[k].nnnn[std::size_t(m)] += w * f.nnnn[std::size_t(m)];
+        wsum[k] += w;
+      }
+    }
+    for (std::size_t k = 0; k < K; ++k)
+      if (wsum[k] > 0.0) {
+        p.fabric[k].nn = mean[k].nn / wsum[k];
+        for (int m = 0; m < 15; ++m)
+          p.fabric[k].nnnn[std::size_t(m)] = mean[k].nnnn[std::size_t(m)] / wsum[k];
+      }
+  }
+  {
+    Parameters unit = c.parameters_of(theta);
+    unit.stiffness_scale.assign(K, 1.0);
+    unit.onset_stress.setZero();
+    for (std::size_t k = 0; k < ns; ++k) { // the law's validation needs rates >= 0
+      unit.population_rate[k] = std::max(0.0, unit.population_rate[k]);
+      unit.stress_rate[k] = std::max(0.0, unit.stress_rate[k]);
+    }
+    c.unit_stiffness = unit_stiffness_of(unit);
+  }
+
+  // ---- stage 2: the spectrum, NNLS in (g_k, onset rays)
+  const SpectrumRows data = spectrum_rows(runs);
+  if (data.rows.size() < K + nray)
+    throw InputError(runs[0].source + ": /age_statistics/spectrum/S",
+                     std::to_string(data.rows.size()) + " usable components",
+                     "at least " + std::to_string(K + nray) +
+                         " components with standard errors > 0 over all runs");
+  Eigen::MatrixXd ray_vecs(6, long(nray));
+  for (std::size_t r = 0; r < nray; ++r)
+    ray_vecs.col(long(r)) = -mandel::vec(c.onset_rays[r]);
+  const long m2 = long(data.rows.size());
+  auto design = [&](const Eigen::VectorXd& th, Eigen::MatrixXd& A, Eigen::VectorXd& b) {
+    const Parameters q = c.parameters_of(th);
+    A.resize(m2, long(K + nray));
+    b.resize(m2);
+    std::vector<SteadyBasis> bases;
+    for (std::size_t j = 0; j < J; ++j)
+      bases.push_back(steady_basis(inputs_of(q, runs[j].shear_rate, &c.unit_stiffness)));
+    for (long i = 0; i < m2; ++i) {
+      const auto& row = data.rows[std::size_t(i)];
+      const SteadyBasis& B = bases[row.run];
+      const long mr = 6 * long(row.bin) + row.comp;
+      const double f = mandel_factor(row.comp) / row.sigma;
+      A.block(i, 0, 1, long(K)) = f * B.scale.row(mr);
+      A.block(i, long(K), 1, long(nray)) = f * B.onset.row(mr) * ray_vecs;
+      b(i) = row.value / row.sigma;
+    }
+  };
+  Eigen::MatrixXd A;
+  Eigen::VectorXd b;
+  design(theta, A, b);
+  const Eigen::VectorXd x2 = nnls(A, b);
+  std::vector<int> free;
+  for (long i = 0; i < x2.size(); ++i) {
+    theta(long(n1) + i) = x2(i);
+    if (x2(i) > 0.0)
+      free.push_back(int(i));
+    else
+      c.at_bound[n1 + std::size_t(i)] = true;
+  }
+  Residual res2{"stress spectrum S_k, 6 components per bin and run"};
+  res2.points = std::size_t(m2);
+  res2.parameters = free.size();
+  res2.chi2 = (A * x2 - b).squaredNorm();
+  const long dof2 = m2 - long(free.size());
+  const double birge2 = dof2 > 0 ? std::max(1.0, res2.chi2 / double(dof2)) : 1.0;
+  Eigen::MatrixXd C2 = Eigen::MatrixXd::Zero(long(K + nray), long(K + nray));
+  if (!free.empty()) {
+    Eigen::MatrixXd AF(m2, long(free.size()));
+    for (std::size_t i = 0; i < free.size(); ++i)
+      AF.col(long(i)) = A.col(free[i]);
+    const Eigen::MatrixXd info = AF.transpose() * AF;
+    const Eigen::MatrixXd inv =
+        info.ldlt().solve(Eigen::MatrixXd::Identity(info.rows(), info.cols())) * birge2;
+    for (std::size_t a = 0; a < free.size(); ++a)
+      for (std::size_t bb = 0; bb < free.size(); ++bb)
+        C2(free[a], free[bb]) = inv(long(a), long(bb));
+  }
+  // Propagation of stage 1: d theta_2 / d theta_1 by central differences with the active set
+  // fixed, step 1e-3 standard errors.
+  Eigen::MatrixXd Jac = Eigen::MatrixXd::Zero(long(K + nray), long(n1));
+  for (std::size_t i = 0; i < n1; ++i) {
+    const double s = std::sqrt(C1(long(i), long(i)));
+    if (!(s > 0.0))
+      continue;
+    const double step = 1e-3 * s;
+    Eigen::VectorXd tp = theta, tm = theta;
+    tp(long(i)) += step;
+    tm(long(i)) -= step;
+    Eigen::MatrixXd Ap, Am;
+    Eigen::VectorXd bp, bm;
+    design(tp, Ap, bp);
+    design(tm, Am, bm);
+    Jac.col(long(i)) = (solve_on(Ap, bp, free) - solve_on(Am, bm, free)) / (2.0 * step);
+  }
+  Eigen::MatrixXd C = Eigen::MatrixXd::Zero(long(n), long(n));
+  C.topLeftCorner(long(n1), long(n1)) = C1;
+  C.block(long(n1), 0, long(K + nray), long(n1)) = Jac * C1;
+  C.block(0, long(n1), long(n1), long(K + nray)) = (Jac * C1).transpose();
+  C.bottomRightCorner(long(K + nray), long(K + nray)) = C2 + Jac * C1 * Jac.transpose();
+  c.theta = theta;
+  c.covariance = C;
+  c.residuals.push_back(res2);
+
+  // ---- the calibrated law
+  {
+    Parameters q = c.parameters_of(theta);
+    q.fabric = p.fabric;
+    p = q;
+    p.validate();
+  }
+  auto se = [&](std::size_t i) { return std::sqrt(std::max(0.0, C(long(i), long(i)))); };
+  for (std::size_t k = 0; k < ns; ++k) {
+    c.population_rate_error.push_back(se(k));
+    c.stress_rate_error.push_back(se(ns + k));
+  }
+  for (std::size_t k = 0; k < K; ++k)
+    c.stiffness_scale_error.push_back(se(n1 + k));
+  {
+    const double x = theta(long(2 * ns)), sx = se(2 * ns);
+    c.c_s_error = sx / (x * x);
+    c.c_s_lo = 1.0 / (x + z * sx);
+    c.c_s_hi = x - z * sx > 0.0 ? 1.0 / (x - z * sx) : inf;
+    c.formation_coefficient_error = p.formation_coefficient * se(2 * ns + 1);
+    c.formation_exponent_error = se(2 * ns + 2);
+  }
+  for (int a = 0; a < 3; ++a)
+    for (int bb = 0; bb < 3; ++bb) {
+      double v = 0.0;
+      for (std::size_t r = 0; r < nray; ++r)
+        for (std::size_t s = 0; s < nray; ++s)
+          v += c.onset_rays[r](a, bb) * c.onset_rays[s](a, bb) *
+               C(long(n1 + K + r), long(n1 + K + s));
+      c.onset_error(a, bb) = std::sqrt(std::max(0.0, v));
+    }
+
+  // ---- checks the fit did not use, noise-limited bins, the report
+  std::vector<SteadySpectrum> model;
+  for (std::size_t j = 0; j < J; ++j)
+    model.push_back(spectrum_of(p, runs[j].shear_rate, c.unit_stiffness));
+  Residual res_n{"population n_k (check: steady state of the fitted rates and formation)"};
+  res_n.fitted = false;
+  Residual res_d{"dashpot part of S_k against the law's onset part (check)"};
+  res_d.fitted = false;
+  std::vector<SteadyBasis> onset_basis;
+  for (std::size_t j = 0; j < J; ++j)
+    onset_basis.push_back(steady_basis(inputs_of(p, runs[j].shear_rate, nullptr)));
+  std::vector<double> bin_chi2(K, 0.0);
+  std::vector<std::size_t> bin_points(K, 0);
+  for (const auto& row : data.rows) {
+    const Mat3& M = model[row.run].S[row.bin];
+    const double r = (M(comp_i[row.comp], comp_j[row.comp]) - row.value) / row.sigma;
+    bin_chi2[row.bin] += r * r;
+    ++bin_points[row.bin];
+  }
+  for (std::size_t j = 0; j < J; ++j)
+    for (std::size_t k = 0; k < K; ++k) {
+      if (usable(runs[j].n[k], runs[j].n_error[k])) {
+        res_n.chi2 += std::pow((model[j].n[k] - runs[j].n[k]) / runs[j].n_error[k], 2);
+        ++res_n.points;
+      }
+      if (runs[j].S_dashpot.size() == K && runs[j].S_dashpot_error.size() == K) {
+        const Mat3 on = mandel::mat(onset_basis[j].onset.block(6 * long(k), 0, 6, 6) *
+                                    mandel::vec(p.onset_stress));
+        for (int cc = 0; cc < 6; ++cc) {
+          const int a = comp_i[cc], bb = comp_j[cc];
+          const double v = 0.5 * (runs[j].S_dashpot[k](a, bb) + runs[j].S_dashpot[k](bb, a));
+          const double e =
+              0.5 * (runs[j].S_dashpot_error[k](a, bb) + runs[j].S_dashpot_error[k](bb, a));
+          if (usable(v, e)) {
+            res_d.chi2 += std::pow((on(a, bb) - v) / e, 2);
+            ++res_d.points;
+          }
+        }
+      }
+    }
+  c.residuals.push_back(res_n);
+  c.residuals.push_back(res_d);
+
+  c.noise_limited.assign(K, false);
+  for (std::size_t k = 0; k < K; ++k) {
+    double best = inf;
+    for (const auto& r : runs)
+      if (r.S[k].norm() > 0.0 && r.S_error[k].allFinite())
+        best = std::min(best, r.S_error[k].norm() / r.S[k].norm());
+    const double g = theta(long(n1 + k)), sg = se(n1 + k);
+    c.noise_limited[k] = !(best <= o.noise_limit) || c.at_bound[n1 + k] || g - z * sg <= 0.0;
+  }
+  for (std::size_t j = 0; j < J; ++j)
+    for (std::size_t k = 0; k < K; ++k) {
+      const Mat3& S = model[j].S[k];
+      const double top =
+          Eigen::SelfAdjointEigenSolver<Mat3>(S, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff();
+      if (top > 1e-9 * S.norm() && S.norm() > 0.0)
+        c.notes.push_back("gamma_dot = " + show(runs[j].shear_rate) + ", bin " + std::to_string(k) +
+                          ": the fitted steady stress has a tensile principal value " +
+                          show(top, 3) + " (the law's tension clamp will change it there)");
+    }
+  for (std::size_t j = 0; j < J; ++j)
+    if (std::isfinite(runs[j].c_s_tail))
+      c.notes.push_back(runs[j].source +
+                        ": tail fit of P_g gives c_s = " + show(runs[j].c_s_tail, 4) + " [" +
+                        show(runs[j].c_s_tail_lo, 4) + ", " + show(runs[j].c_s_tail_hi, 4) +
+                        "] (fitted from the breakage rates: " + show(p.c_s, 4) + ")");
+
+  std::ostringstream rep;
+  rep << "enduring fit: " << J << " run file(s) at gamma_dot =";
+  for (double g : c.shear_rates)
+    rep << " " << show(g, 4);
+  rep << "\n  partition " << part.to_string() << ": " << K << " bins, " << ns << " short, "
+      << long_bins << " long (from age " << show(part.lower(ns)) << ")\n"
+      << "  model: " << to_string(p.stiffness) << " stiffness, " << to_string(p.objective_rate)
+      << " rate; intervals at " << show(100 * o.confidence, 3) << "%\n\n";
+  rep << "  quantity                                                         points  params  "
+         "chi2/dof\n";
+  for (const Residual& r : c.residuals) {
+    const double pd = r.fitted ? r.per_dof() : (r.points ? r.chi2 / double(r.points) : nan);
+    rep << "  " << std::left << std::setw(66) << r.quantity << std::right << std::setw(6)
+        << r.points << std::setw(8) << r.parameters << std::setw(10)
+        << (std::isfinite(pd) ? show(pd, 3) : "-") << "\n";
+  }
+  rep << "  (chi2/dof > 1 scales that quantity's covariance; checks: chi2 per point)\n\n";
+  rep << "  c_s = " << show(p.c_s, 5) << " +- " << show(c.c_s_error, 3) << "  ["
+      << show(c.c_s_lo, 5) << ", " << show(c.c_s_hi, 5) << "]\n";
+  rep << "  formation nu = " << show(p.formation_coefficient, 5) << " (+- "
+      << show(c.formation_coefficient_error, 3) << ") gamma_dot_eq^"
+      << show(p.formation_exponent, 4) << " (+- " << show(c.formation_exponent_error, 3)
+      << ") contacts/volume/time\n";
+  rep << "  onset stress per contact per unit gamma_dot_eq (xx yy zz yz xz xy):";
+  for (int cc = 0; cc < 6; ++cc)
+    rep << " " << show(p.onset_stress(comp_i[cc], comp_j[cc]), 4) << "+-"
+        << show(c.onset_error(comp_i[cc], comp_j[cc]), 2);
+  rep << "\n\n  bin  ages              n (first run)  1/tau_g          1/tau_S          g_k      "
+         "            S chi2/pts  note\n";
+  for (std::size_t k = 0; k < K; ++k) {
+    std::ostringstream ages, rg, rs, g;
+    ages << "[" << show(part.lower(k), 3) << ", " << (k + 1 == K ? "inf" : show(part.upper(k), 3))
+         << ")";
+    if (k < ns) {
+      rg << show(p.population_rate[k], 4) << "+-" << show(c.population_rate_error[k], 2);
+      rs << show(p.stress_rate[k], 4) << "+-" << show(c.stress_rate_error[k], 2);
+    } else {
+      rg << "gd/c_s";
+      rs << "gd/c_s";
+    }
+    g << show(p.stiffness_scale[k], 4) << "+-" << show(c.stiffness_scale_error[k], 2);
+    rep << "  " << std::left << std::setw(5) << k << std::setw(18) << ages.str() << std::setw(15)
+        << show(runs[0].n[k], 4) << std::setw(17) << rg.str() << std::setw(17) << rs.str()
+        << std::setw(22) << g.str() << std::setw(12)
+        << (bin_points[k] ? show(bin_chi2[k] / double(bin_points[k]), 3) : "-")
+        << (c.noise_limited[k] ? "noise-limited" : "")
+        << (c.at_bound[n1 + k] ? " (g = 0 bound)" : "") << std::right << "\n";
+  }
+  std::string limited;
+  for (std::size_t k = 0; k < K; ++k)
+    if (c.noise_limited[k])
+      limited += (limited.empty() ? "" : ", ") + std::to_string(k);
+  rep << "\n  noise-limited bins (relative error of S above " << show(o.noise_limit)
+      << " in every run, or g_k compatible with 0): " << (limited.empty() ? "none" : limited)
+      << "\n";
+  for (const auto& note : c.notes)
+    rep << "  note: " << note << "\n";
+  rep << "  not calibrated (steady shear cannot measure them): c_p = " << show(p.c_p)
+      << ", c_f = " << show(p.c_f) << " (Eqs. 24-25; --c-p, --c-f)\n";
+  c.report = rep.str();
+  return c;
+}
+
+// -------------------------------------------------------------------- prediction
+
+Prediction predict(const Calibration& c, double shear_rate) {
+  const std::size_t K = c.parameters.bins();
+  auto f = [&](const Eigen::VectorXd& th) {
+    Parameters q = c.parameters_of(th);
+    q.fabric = c.parameters.fabric;
+    const SteadySpectrum s = spectrum_of(q, shear_rate, c.unit_stiffness);
+    Eigen::VectorXd v(long(6 * K + 1));
+    for (std::size_t k = 0; k < K; ++k)
+      v.segment<6>(6 * long(k)) = mandel::vec(s.S[k]);
+    v(long(6 * K)) =
+        q.formation_rate(std::sqrt(shear_rate * shear_rate + q.shear_rate_min * q.shear_rate_min));
+    return v;
+  };
+  const Eigen::VectorXd v0 = f(c.theta);
+  Eigen::MatrixXd Jac = Eigen::MatrixXd::Zero(v0.size(), c.theta.size());
+  for (long i = 0; i < c.theta.size(); ++i) {
+    const double s = std::sqrt(std::max(0.0, c.covariance(i, i)));
+    if (!(s > 0.0))
+      continue;
+    Eigen::VectorXd tp = c.theta, tm = c.theta;
+    tp(i) += 1e-3 * s;
+    tm(i) -= 1e-3 * s;
+    Jac.col(i) = (f(tp) - f(tm)) / (2e-3 * s);
+  }
+  const Eigen::MatrixXd cov = Jac * c.covariance * Jac.transpose();
+  Prediction pr;
+  Parameters q = c.parameters;
+  pr.value = spectrum_of(q, shear_rate, c.unit_stiffness);
+  Eigen::MatrixXd sum = Eigen::MatrixXd::Zero(6, v0.size());
+  for (std::size_t k = 0; k < K; ++k) {
+    Vec6 e;
+    for (int a = 0; a < 6; ++a)
+      e(a) = std::sqrt(std::max(0.0, cov(6 * long(k) + a, 6 * long(k) + a)));
+    // Mandel shear entries are sqrt2 times the tensor's.
+    Mat3 E = Mat3::Zero();
+    for (int cc = 0; cc < 6; ++cc)
+      E(comp_i[cc], comp_j[cc]) = E(comp_j[cc], comp_i[cc]) = mandel_factor(cc) * e(cc);
+    pr.S_error.push_back(E);
+    sum.block(0, 6 * long(k), 6, 6).setIdentity();
+  }
+  const Eigen::MatrixXd tcov = sum * cov * sum.transpose();
+  pr.total = sym(pr.value.total());
+  for (int cc = 0; cc < 6; ++cc)
+    pr.total_error(comp_i[cc], comp_j[cc]) = pr.total_error(comp_j[cc], comp_i[cc]) =
+        mandel_factor(cc) * std::sqrt(std::max(0.0, tcov(cc, cc)));
+  {
+    Eigen::RowVectorXd tr = Eigen::RowVectorXd::Zero(6);
+    tr.head(3).setConstant(-1.0 / 3.0);
+    pr.pressure = -pr.total.trace() / 3.0;
+    pr.pressure_error = std::sqrt(std::max(0.0, (tr * tcov * tr.transpose())(0, 0)));
+  }
+  pr.formation = v0(long(6 * K));
+  pr.formation_error = std::sqrt(std::max(0.0, cov(long(6 * K), long(6 * K))));
+  return pr;
+}
+
+// ------------------------------------------------------------------------ law.prm
+
+std::string calibrated_prm(const Calibration& c) {
+  const Parameters& p = c.parameters;
+  std::string text = to_prm(p);
+  auto list = [](const std::vector<double>& v) {
+    std::string s;
+    for (std::size_t i = 0; i < v.size(); ++i)
+      s += (i ? ", " : "") + show(v[i], 3);
+    return s;
+  };
+  auto after = [&](const std::string& key, const std::string& comment) {
+    const std::string tag = "  set " + key + " = ";
+    const std::size_t at = text.find(tag);
+    if (at == std::string::npos)
+      return;
+    const std::size_t eol = text.find('\n', at);
+    text.insert(eol + 1, "  # " + comment + "\n");
+  };
+  const double pct = 100.0 * c.confidence;
+  after("Population rates", "standard errors: " + list(c.population_rate_error));
+  after("Stress rates", "standard errors: " + list(c.stress_rate_error));
+  after("Long-age Weissenberg number", "standard error " + show(c.c_s_error, 3) + "; " +
+                                           show(pct, 3) + "% interval [" + show(c.c_s_lo, 5) +
+                                           ", " + show(c.c_s_hi, 5) + "]");
+  after("Perturbation population coefficient",
+        "not calibrated: steady shear does not measure c_p, c_f (Eqs. 24-25)");
+  after("Stiffness scales", "standard errors: " + list(c.stiffness_scale_error));
+  {
+    std::string limited;
+    for (std::size_t k = 0; k < c.noise_limited.size(); ++k)
+      if (c.noise_limited[k])
+        limited += (limited.empty() ? "" : ", ") + std::to_string(k);
+    if (!limited.empty())
+      after("Stiffness scales", "noise-limited bins: " + limited);
+  }
+  after("Rate coefficient", "standard error " + show(c.formation_coefficient_error, 3));
+  after("Rate exponent", "standard error " + show(c.formation_exponent_error, 3));
+  std::vector<double> onset_err;
+  for (int cc = 0; cc < 6; ++cc)
+    onset_err.push_back(c.onset_error(comp_i[cc], comp_j[cc]));
+  after("Onset stress", "standard errors (xx, yy, zz, yz, xz, xy): " + list(onset_err));
+  std::ostringstream head;
+  head << "# Calibrated by `enduring fit` (docs/theory.md, \"Calibration\") from:\n";
+  for (std::size_t j = 0; j < c.sources.size(); ++j)
+    head << "#   " << c.sources[j] << " (gamma_dot = " << show(c.shear_rates[j]) << ")\n";
+  head
+      << "# Uncertainties: standard errors propagated from the run files' standard errors, in the\n"
+      << "# comment after each fitted entry. Residuals and noise-limited bins: the fit report.\n";
+  return head.str() + text;
+}
+
+} // namespace enduring::law

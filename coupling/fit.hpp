@@ -1,0 +1,154 @@
+// Calibration of the age-spectrum law from DEM run files (issue 5, `enduring fit RUN.h5 ...
+// -o law.prm`; docs/theory.md "Calibration").
+//
+// Two stages of weighted least squares, weights 1/sigma^2 from the run files' standard errors:
+//  1. rates, each directly against its measurement: the short-age breakage and stress-loss
+//     rates per bin (rate-independent: binary collisions, Fig. 1), 1/c_s from the long-age
+//     breakage rates of all runs (Eq. 23: 1/tau = gamma_dot_eq/c_s), and the formation rate
+//     nu = nu_1 gamma_dot^beta across shear rates (log-linear);
+//  2. given those rates, the law's steady spectrum in simple shear is linear in the per-bin
+//     stiffness scales g_k and the onset stress: the spectrum S_k of every run is fitted by
+//     non-negative least squares (Lawson-Hanson) with g_k >= 0 and a compressive onset stress.
+// The parameter covariance is the weighted-LS covariance of each stage (scaled by chi2/dof when
+// that exceeds 1), with the uncertainty of stage 1 propagated into stage 2 by its Jacobian.
+//
+// Plain C++17 + Eigen + HDF5 (common/hdf5.hpp); no deal.II.
+#pragma once
+
+#include "common/age_partition.hpp"
+#include "coupling/law.hpp"
+
+#include <Eigen/Dense>
+
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace enduring::law {
+
+/// What one DEM run file provides for the calibration (one steady shear rate, flow frame).
+/// Per-bin vectors have one entry per bin of the partition; errors are standard errors (NaN or
+/// 0 where the run file has none: those points are not used).
+struct CalibrationRun {
+  static constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+  std::string source;             ///< file name (reports and errors)
+  double shear_rate = 0.0;        ///< gamma_dot of the window
+  AgePartition partition;         ///< /age_statistics/age_partition
+  double tail_start = 2.0;        ///< where the run's long-age tail fit starts
+  double volume = 1.0;            ///< box volume (summed over replicas): weights of the fabric mean
+  double kt_ratio = nan;          ///< /constants@kt_ratio (NaN if absent)
+  std::vector<double> n, n_error; ///< spectrum/n: contacts per volume
+  std::vector<Mat3> S, S_error;   ///< spectrum/S (not symmetrized)
+  std::vector<Mat3> S_dashpot, S_dashpot_error;       ///< spectrum/S_dashpot
+  std::vector<double> hazard, hazard_error;           ///< spectrum/breakage_rate, 1/tau_g(a)
+  std::vector<double> breaks, exposure;               ///< spectrum/breaks, spectrum/exposure
+  std::vector<double> stress_rate, stress_rate_error; ///< spectrum/inverse_tau_S_pressure
+  std::vector<Fabric> fabric;                         ///< spectrum/fabric2, fabric4 (flow frame)
+  double formation = 0.0, formation_error = 0.0;      ///< contacts formed per volume per time
+  double c_s_tail = nan, c_s_tail_lo = nan, c_s_tail_hi = nan; ///< tail/c_s (cross-check)
+};
+
+/// Reads a run file. Throws InputError with one line naming every missing dataset, or the
+/// attribute and value that cannot be used (e.g. a window without shear).
+CalibrationRun read_calibration_run(const std::string& path);
+
+struct CalibrationOptions {
+  static constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+  double long_age = nan; ///< first age of the long bins (Eq. 23); NaN: the runs' Tail start
+  StiffnessModel stiffness = StiffnessModel::fabric;
+  ObjectiveRate objective_rate = ObjectiveRate::jaumann;
+  double tangential_ratio = nan; ///< fabric model k_t/k_n; NaN: the runs' kt_ratio, else 0
+  double c_p = 0.0, c_f = 0.0;   ///< Eqs. 24-25: not measurable in steady shear, passed through
+  double shear_rate_min = 1e-6;
+  double confidence = 0.95; ///< of the reported intervals (normal quantile)
+  double noise_limit = 0.3; ///< relative data error above which a bin is noise-limited
+  /// Short-age stress-loss rates: false, the measured 1/tau_S (stress leaving through breaks);
+  /// true, 1/tau_S = 1/tau_g (Eq. 13's single relaxation time per age).
+  bool stress_rate_from_population = false;
+};
+
+/// Goodness of fit of one measured quantity.
+struct Residual {
+  std::string quantity;
+  std::size_t points = 0, parameters = 0;
+  double chi2 = 0.0;  ///< sum of squared normalized residuals
+  bool fitted = true; ///< false: a check the fit did not use
+  double per_dof() const;
+};
+
+struct Calibration {
+  Parameters parameters; ///< the calibrated law (validated)
+  /// The fitted parameter vector: short population rates, short stress rates, 1/c_s,
+  /// ln nu_1, beta, stiffness scales g_k, onset ray weights t_r (onset = -sum t_r E_r).
+  std::vector<std::string> names;
+  Eigen::VectorXd theta;
+  Eigen::MatrixXd covariance; ///< of theta (0 rows/columns: fixed, or at a bound)
+  std::vector<bool> at_bound; ///< per theta entry: held at 0 by the non-negativity
+  std::size_t short_bins = 0;
+  std::vector<Mat3> onset_rays; ///< E_r (positive semidefinite, flow frame)
+
+  // Standard errors in the units of law.prm.
+  std::vector<double> population_rate_error, stress_rate_error, stiffness_scale_error;
+  double c_s_error = 0.0, c_s_lo = 0.0, c_s_hi = 0.0; ///< interval from the one of 1/c_s
+  double formation_coefficient_error = 0.0, formation_exponent_error = 0.0;
+  Mat3 onset_error = Mat3::Zero();
+
+  std::vector<Residual> residuals;
+  std::vector<bool> noise_limited; ///< per bin
+  std::vector<std::string> notes;  ///< what the report should say (fallbacks, warnings)
+  std::vector<double> shear_rates; ///< of the runs, in order
+  std::vector<std::string> sources;
+  double confidence = 0.95;
+
+  std::vector<Mat6> unit_stiffness; ///< per bin, the law's stiffness at scale 1
+
+  /// The law's parameters for a parameter vector (the structure of this calibration; not
+  /// validated, so that finite-difference neighbours of theta can be evaluated).
+  Parameters parameters_of(const Eigen::VectorXd& theta) const;
+  /// The human-readable fit report (residual per quantity, per-bin table, noise-limited bins).
+  std::string report;
+};
+
+/// Fits the law to one or several runs (different shear rates). Throws InputError if the runs
+/// cannot be combined (different partitions) or lack what a parameter needs (no long-age
+/// breaks for c_s, no spectrum).
+Calibration calibrate(const std::vector<CalibrationRun>& runs,
+                      const CalibrationOptions& options = {});
+
+/// law.prm of the calibration (coupling/law_prm.hpp to_prm) with the uncertainties as comments.
+std::string calibrated_prm(const Calibration& c);
+
+/// The law's steady state in simple shear v_x = gamma_dot z after a large strain: per bin the
+/// contacts per volume, their mean age and the stress carried. Exact for the law's continuous
+/// equations (piecewise-constant rates, Jaumann cohort rotation exp(W a); Green-Naghdi: no
+/// rotation, its spin vanishing at large strain), tension clamp off. Needs the long-age rate
+/// gamma_dot_eq/c_s > 0.
+struct SteadySpectrum {
+  std::vector<double> n, mean_age;
+  std::vector<Mat3> S;
+  Mat3 total() const;
+};
+SteadySpectrum steady_spectrum(const Parameters& p, double shear_rate);
+
+/// The calibrated law at another shear rate with standard errors propagated from the
+/// calibration's covariance (finite-difference Jacobian).
+struct Prediction {
+  SteadySpectrum value;
+  std::vector<Mat3> S_error;
+  Mat3 total = Mat3::Zero(), total_error = Mat3::Zero(); ///< sum of S, symmetric part
+  double pressure = 0.0, pressure_error = 0.0;           ///< -tr(total)/3
+  double formation = 0.0, formation_error = 0.0;
+};
+Prediction predict(const Calibration& c, double shear_rate);
+
+/// min ||A x - b|| subject to x >= 0 (Lawson & Hanson's active-set method, docs/theory.md).
+Eigen::VectorXd nnls(const Eigen::MatrixXd& A, const Eigen::VectorXd& b);
+
+/// A measured run without noise: what a DEM run at this shear rate would give if the law were
+/// exact (the forward model of the calibration; tests and the report use it).
+CalibrationRun forward_run(const Parameters& p, double shear_rate);
+
+/// `enduring fit RUN.h5 [RUN.h5 ...] -o LAW.prm [options]`. Returns the exit code.
+int fit_main(const std::vector<std::string>& args);
+
+} // namespace enduring::law

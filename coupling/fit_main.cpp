@@ -1,0 +1,117 @@
+// `enduring fit RUN.h5 [RUN.h5 ...] -o LAW.prm [options]` (issue 5; docs/theory.md
+// "Calibration"): calibrates the age-spectrum law from DEM run files, writes LAW.prm (as
+// LAW.prm.part, renamed when complete) and prints the fit report.
+#include "common/error.hpp"
+#include "common/hdf5.hpp"
+#include "coupling/fit.hpp"
+#include "coupling/law_prm.hpp"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+
+namespace enduring::law {
+
+namespace {
+
+double number(const std::string& key, const std::string& text) {
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || *end != '\0' || errno != 0 || !std::isfinite(v))
+    throw InputError(key, text, "a finite number");
+  return v;
+}
+
+} // namespace
+
+int fit_main(const std::vector<std::string>& args) {
+  try {
+    std::vector<std::string> files;
+    std::string output;
+    CalibrationOptions o;
+    bool quiet = false;
+    for (std::size_t i = 0; i < args.size(); ++i) {
+      const std::string& a = args[i];
+      auto value = [&]() -> const std::string& {
+        if (i + 1 >= args.size())
+          throw InputError(a, "", "needs a value (enduring fit --help)");
+        return args[++i];
+      };
+      if (a == "-o")
+        output = value();
+      else if (a == "--long-age") {
+        o.long_age = number(a, value());
+        if (!(o.long_age > 0.0))
+          throw InputError(a, args[i], "an age > 0");
+      } else if (a == "--stiffness")
+        o.stiffness = stiffness_model_from_string(value());
+      else if (a == "--objective-rate")
+        o.objective_rate = objective_rate_from_string(value());
+      else if (a == "--tangential-ratio") {
+        o.tangential_ratio = number(a, value());
+        if (!(o.tangential_ratio >= 0.0))
+          throw InputError(a, args[i], "a number >= 0");
+      } else if (a == "--c-p")
+        o.c_p = number(a, value());
+      else if (a == "--c-f")
+        o.c_f = number(a, value());
+      else if (a == "--min-shear-rate")
+        o.shear_rate_min = number(a, value());
+      else if (a == "--stress-rate") {
+        const std::string v = value();
+        if (v != "measured" && v != "population")
+          throw InputError(a, v, "measured or population");
+        o.stress_rate_from_population = v == "population";
+      } else if (a == "--quiet")
+        quiet = true;
+      else if (!a.empty() && a[0] == '-')
+        throw InputError(a, "", "an option of enduring fit (enduring fit --help)");
+      else
+        files.push_back(a);
+    }
+    if (files.empty() || output.empty())
+      throw InputError("usage: enduring fit RUN.h5 [RUN.h5 ...] -o LAW.prm [options]");
+    std::vector<CalibrationRun> runs;
+    for (const auto& f : files)
+      runs.push_back(read_calibration_run(f));
+    const Calibration c = calibrate(runs, o);
+    const std::string text = calibrated_prm(c);
+    // The file must read back to the calibrated parameters (never write a law.prm that
+    // `enduring point` would refuse).
+    {
+      params::Registry r;
+      declare(r);
+      r.parse_string(text);
+      read(r);
+    }
+    const std::string part = output + ".part";
+    {
+      std::ofstream out(part);
+      out << text;
+      out.close();
+      if (!out)
+        throw InputError("-o", output, "a writable path (" + part + " could not be written)");
+    }
+    if (std::rename(part.c_str(), output.c_str()) != 0) {
+      std::remove(part.c_str());
+      throw InputError("-o", output, "a writable path (renaming " + part + " failed)");
+    }
+    if (!quiet)
+      std::cout << c.report << "  wrote " << output << "\n";
+  } catch (const InputError& e) {
+    std::cerr << "enduring fit: " << e.what() << "\n";
+    return exit_bad_input;
+  } catch (const h5::Error& e) {
+    std::cerr << "enduring fit: " << e.what() << "\n";
+    return exit_bad_input;
+  } catch (const std::exception& e) {
+    std::cerr << "enduring fit: " << e.what() << "\n";
+    return exit_failure;
+  }
+  return exit_ok;
+}
+
+} // namespace enduring::law

@@ -1,0 +1,566 @@
+// Tests of the calibration (coupling/fit.hpp; docs/theory.md "Calibration"): the exact steady
+// state against law::Law, the NNLS, round trips from noisy synthetic data of a known law
+// (coverage of the intervals, a held-out shear rate), and bad input of `enduring fit`.
+#include "common/error.hpp"
+#include "common/hdf5.hpp"
+#include "coupling/fit.hpp"
+#include "coupling/law_prm.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+using namespace enduring;
+using namespace enduring::law;
+
+namespace {
+
+/// A fabric of weighted directions (more along the compression axis x - z of v_x = gd z).
+Fabric weighted_fabric(double compression_weight) {
+  const Vec3 directions[] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, -1}, {1, 0, 1}, {1, 1, -1}};
+  const double weights[] = {1.0, 1.0, 1.0, compression_weight, 0.3, 0.4};
+  double total = 0.0;
+  for (double w : weights)
+    total += w;
+  Fabric f;
+  f.nn.setZero();
+  f.nnnn.fill(0.0);
+  for (int i = 0; i < 6; ++i) {
+    const Vec3 n = directions[i].normalized();
+    const double w = weights[i] / total;
+    f.nn += w * Mat3(n * n.transpose());
+    for (int m = 0; m < 15; ++m) {
+      double v = w;
+      for (int q = 0; q < 4; ++q)
+        v *= n(Fabric::nnnn_order[m][q] - 'x');
+      f.nnnn[std::size_t(m)] += v;
+    }
+  }
+  return f;
+}
+
+/// The known law of the round trips: the standard partition (long ages from 1), binary-collision
+/// rates, c_s = 1.5, nu = 10 gd^0.8, a compression-heavy fabric growing with age and an onset
+/// stress in the cone of the fit's onset rays. Chosen so that every bin's steady stress is
+/// compressive at the test rates (the tension clamp stays inactive).
+Parameters truth() {
+  Parameters p = Parameters::example();
+  p.population_rate = {2.0, 80.0, 150.0, 40.0, 8.0, 2.0, 0.8};
+  p.stress_rate = {3.0, 90.0, 140.0, 45.0, 9.0, 2.5, 0.9};
+  p.c_s = 1.5;
+  p.c_p = p.c_f = 0.0;
+  p.stiffness = StiffnessModel::fabric;
+  p.tangential_ratio = 0.2;
+  p.fabric.clear();
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    p.fabric.push_back(weighted_fabric(1.0 + 0.25 * double(k)));
+  p.stiffness_scale.clear();
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    p.stiffness_scale.push_back(0.02 * (1.0 + 0.1 * double(k)));
+  p.formation_rest = 0.0;
+  p.formation_coefficient = 10.0;
+  p.formation_exponent = 0.8;
+  const Vec3 plus = Vec3(1, 0, 1).normalized(), minus = Vec3(1, 0, -1).normalized();
+  p.onset_stress =
+      -(0.004 * Mat3(Vec3(1, 0, 0) * Vec3(1, 0, 0).transpose()) +
+        0.003 * Mat3(Vec3(0, 1, 0) * Vec3(0, 1, 0).transpose()) +
+        0.004 * Mat3(Vec3(0, 0, 1) * Vec3(0, 0, 1).transpose()) +
+        0.012 * Mat3(plus * plus.transpose()) + 0.002 * Mat3(minus * minus.transpose()));
+  p.validate();
+  return p;
+}
+
+/// Relative precision of the data of bin k: ~1% where the contacts are, growing as
+/// 1/sqrt(fraction of contacts) (counting statistics) in the sparse old bins.
+double precision(const CalibrationRun& r, std::size_t k) {
+  double total = 0.0;
+  for (double n : r.n)
+    total += n;
+  return 0.01 / std::sqrt(std::max(r.n[k] / total, 1e-12)) * 0.3;
+}
+
+/// A noisy copy of the forward model: every measured quantity gets Gaussian noise of the
+/// standard error the copy states (symmetric noise on S, so its symmetric part has that error).
+CalibrationRun noisy(const CalibrationRun& exact, std::mt19937_64& rng) {
+  std::normal_distribution<double> N(0.0, 1.0);
+  CalibrationRun r = exact;
+  const std::size_t K = r.n.size();
+  for (std::size_t k = 0; k < K; ++k) {
+    const double e = precision(exact, k);
+    const double s = e * exact.S[k].norm();
+    for (int i = 0; i < 3; ++i)
+      for (int j = i; j < 3; ++j) {
+        const double d = s * N(rng);
+        r.S[k](i, j) = exact.S[k](i, j) + d;
+        r.S[k](j, i) = exact.S[k](j, i) + d;
+      }
+    r.S_error[k] = Mat3::Constant(s);
+    r.n_error[k] = e * exact.n[k];
+    r.n[k] = exact.n[k] + r.n_error[k] * N(rng);
+    r.hazard_error[k] = 2.0 * e * exact.hazard[k];
+    r.hazard[k] = exact.hazard[k] + r.hazard_error[k] * N(rng);
+    r.stress_rate_error[k] = 3.0 * e * exact.stress_rate[k];
+    r.stress_rate[k] = exact.stress_rate[k] + r.stress_rate_error[k] * N(rng);
+  }
+  r.formation_error = 0.01 * exact.formation;
+  r.formation = exact.formation + r.formation_error * N(rng);
+  return r;
+}
+
+bool covers(double truth, double value, double error, double z = 1.959964) {
+  return std::abs(truth - value) <= z * error;
+}
+
+} // namespace
+
+TEST(Steady, CalibratedLawRunThroughLawReproducesTheFittedSpectrum) {
+  // Calibrate from one noisy data set (gd = 0.5, 1, 2), then run the calibrated law itself
+  // (law::Law, tension clamp on) from empty to steady state at gd = 2 (long-age time
+  // c_s/gd = 0.75; t = 30 is 40 of them), bin totals averaged over the last 4 time units (two
+  // merge slots of the widest finite bins).
+  // Against the exact steady state of the same parameters: the law merges the contacts born
+  // within half a bin width into one cohort that ages at the rates of its mean age and is
+  // counted in the bin of its mean age (docs/theory.md 3.7); with rate jumps of ~1/time across
+  // slots of 0.5-2 time units this moves contacts between neighbouring bins and changes their
+  // survival by a few percent, independently of dt (the same to 3 digits at dt = 1e-4 and
+  // 5e-4). Tolerances: the total stress within 3%, every bin carrying >= 2% of it within 10%.
+  // Against the data it was fitted to: the total within 3% plus 1.96 of its standard error.
+  const Parameters p = truth();
+  std::mt19937_64 rng(7);
+  std::vector<CalibrationRun> runs;
+  for (double g : {0.5, 1.0, 2.0}) {
+    CalibrationRun r = forward_run(p, g);
+    runs.push_back(noisy(r, rng));
+  }
+  const Calibration c = calibrate(runs);
+  const Parameters& q = c.parameters;
+  const double gd = 2.0, dt = 2.5e-4;
+  const SteadySpectrum s = steady_spectrum(q, gd);
+  const Law law(q);
+  State st = law.initial_state();
+  Mat3 L = Mat3::Zero();
+  L(0, 2) = gd;
+  const int steps = int(30.0 / dt), average = int(4.0 / dt);
+  AgeTotals mean(q.bins());
+  for (int i = 0; i < steps; ++i) {
+    law.step(st, L, dt, false);
+    if (i >= steps - average) {
+      const AgeTotals t = law.totals(st);
+      for (std::size_t k = 0; k < q.bins(); ++k)
+        mean.add(k, t.n[k] / average, t.S[k] / average);
+    }
+  }
+  const Mat3 total = s.total();
+  const double total_error = (mean.total_S() - total).norm() / total.norm();
+  Mat3 data = Mat3::Zero(), var = Mat3::Zero();
+  for (std::size_t k = 0; k < q.bins(); ++k) {
+    data += runs[2].S[k];
+    var += runs[2].S_error[k].cwiseProduct(runs[2].S_error[k]);
+  }
+  const double data_error = (sym(mean.total_S()) - sym(data)).norm() / data.norm();
+  std::printf("calibrated law::Law at gd = 2: total stress %.3g relative to its exact steady "
+              "state, %.3g relative to the fitted data (data error %.3g)\n",
+              total_error, data_error, std::sqrt(var.sum()) / data.norm());
+  EXPECT_LT(total_error, 0.03);
+  EXPECT_LT(data_error, 0.03 + 1.96 * std::sqrt(var.sum()) / data.norm());
+  for (std::size_t k = 0; k < q.bins(); ++k) {
+    const double rel = (mean.S[k] - s.S[k]).norm() / s.S[k].norm();
+    if (s.S[k].norm() >= 0.02 * total.norm()) {
+      EXPECT_LT(rel, 0.10) << "bin " << k;
+    }
+  }
+  // The normal stress difference is not zero: the cohorts turn with the material (Jaumann).
+  EXPECT_GT(std::abs(total(0, 0) - total(2, 2)), 0.01 * std::abs(total(0, 2)));
+}
+
+TEST(Steady, OneIsotropicCohortGivesTheJaumannMaxwellClosedForm) {
+  // One bin of everything: no formation of new stress beyond loading; the spectrum of
+  // sigma' = 2 g n D - sigma/tau with rotation is the steady Jaumann-Maxwell stress of
+  // docs/theory.md Sec. 6 per contact density: sigma_xz = g n c_s/(1 + c_s^2)... with the
+  // population n = nu tau and stress decaying at the same rate, the steady stress is
+  // int_0^inf 2 g nu e^{-a/tau} (loading age a) rotated: closed form via z = c + i u.
+  Parameters p = truth();
+  p.partition = AgePartition({1.0});
+  p.long_bins = 1;
+  p.population_rate = {0.0};
+  p.stress_rate = {0.0};
+  p.stiffness = StiffnessModel::isotropic;
+  p.stiffness_scale = {0.5, 0.5};
+  p.fabric.assign(2, Fabric{});
+  p.onset_stress.setZero();
+  p.c_s = 2.0;
+  const double gd = 1.0, nu = p.formation_rate(gd);
+  const SteadySpectrum s = steady_spectrum(p, gd);
+  // For ages a in [1, inf) only: S = int_1^inf p(a) * (stress per contact) ... computed here by
+  // direct quadrature of the cohort ODE in complex form: dz/da = n(a) g + (i - 1/c_s... ) is not
+  // separable with n(a) piecewise, so check the total against numerical quadrature instead.
+  // Cohort (per unit density born at a=0): population e^{-r(a)} with r = 0 below 1, gd/c_s above;
+  // stress density z(a) = c + i u with dz/da = 2 g n(a) (D_xz = gd/2 -> c' = g gd n(a)) and
+  // rotation: dz/da = g gd p(a) + (i gd - r(a)) z... integrate with RK4, fine steps.
+  const double g = 0.5, rl = gd / p.c_s;
+  auto rate = [&](double a) { return a < 1.0 ? 0.0 : rl; };
+  std::complex<double> zz = 0.0, integral = 0.0;
+  double pop = nu, a = 0.0;
+  const double h = 1e-4;
+  auto f = [&](double age, std::complex<double> zv, double popv) {
+    return std::complex<double>(g * gd * popv, 0.0) +
+           std::complex<double>(-rate(age), gd) * zv; // u' = c gd - r u with u = N1/2
+  };
+  while (a < 60.0) {
+    // population is exact: e^{-r (a - 1)} beyond 1
+    auto P = [&](double x) { return x < 1.0 ? nu : nu * std::exp(-rl * (x - 1.0)); };
+    const double h2 = (a < 1.0 && a + h > 1.0) ? 1.0 - a : h;
+    const auto k1 = f(a, zz, P(a));
+    const auto k2 = f(a + 0.5 * h2, zz + 0.5 * h2 * k1, P(a + 0.5 * h2));
+    const auto k3 = f(a + 0.5 * h2, zz + 0.5 * h2 * k2, P(a + 0.5 * h2));
+    const auto k4 = f(a + h2, zz + h2 * k3, P(a + h2));
+    const auto zn = zz + h2 / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    integral += 0.5 * h2 * (zz + zn);
+    zz = zn;
+    a += h2;
+    pop = P(a);
+  }
+  (void)pop;
+  const Mat3 total = s.total();
+  // Trapezoid in age: error ~ h^2 |z''| ~ 1e-8 relative.
+  EXPECT_NEAR(total(0, 2), integral.real(), 1e-6 * std::abs(integral));
+  EXPECT_NEAR(0.5 * (total(0, 0) - total(2, 2)), integral.imag(), 1e-6 * std::abs(integral));
+}
+
+TEST(Nnls, SolvesAKnownBoundConstrainedProblem) {
+  // min ||A x - b|| with x >= 0 where the unconstrained optimum has x_1 < 0: the solution puts
+  // x_1 = 0 and solves the rest; the KKT conditions hold (gradient <= 0 where x = 0).
+  Eigen::MatrixXd A(4, 3);
+  A << 1, 0, 1, 0, 1, 1, 1, 1, 0, 1, 2, 1;
+  const Eigen::VectorXd x_true = (Eigen::VectorXd(3) << 0.5, -0.7, 1.2).finished();
+  const Eigen::VectorXd b = A * x_true + Eigen::VectorXd::Constant(4, 0.01);
+  const Eigen::VectorXd x = nnls(A, b);
+  ASSERT_TRUE((x.array() >= 0.0).all());
+  const Eigen::VectorXd w = A.transpose() * (b - A * x);
+  for (int j = 0; j < 3; ++j) {
+    if (x(j) > 0.0)
+      EXPECT_NEAR(w(j), 0.0, 1e-12);
+    else
+      EXPECT_LE(w(j), 1e-12);
+  }
+  EXPECT_EQ(x(1), 0.0);
+  // An interior optimum is the ordinary least-squares solution.
+  const Eigen::VectorXd y = (Eigen::VectorXd(3) << 0.3, 0.2, 0.9).finished();
+  EXPECT_LT((nnls(A, A * y) - y).norm(), 1e-12);
+}
+
+TEST(Calibration, NoiseFreeDataGiveBackTheLaw) {
+  // Three shear rates, exact data with stated errors: every fitted parameter equals the truth
+  // to 1e-6 relative (the forward model and the fit use the same exact steady state; the rest
+  // is round-off in the least squares).
+  const Parameters p = truth();
+  std::vector<CalibrationRun> runs;
+  for (double gd : {0.5, 1.0, 2.0}) {
+    CalibrationRun r = forward_run(p, gd);
+    std::mt19937_64 rng(1);
+    const CalibrationRun with_errors = noisy(r, rng);
+    r.S_error = with_errors.S_error;
+    r.n_error = with_errors.n_error;
+    r.hazard_error = with_errors.hazard_error;
+    r.stress_rate_error = with_errors.stress_rate_error;
+    r.formation_error = with_errors.formation_error;
+    runs.push_back(r);
+  }
+  const Calibration c = calibrate(runs);
+  const Parameters& q = c.parameters;
+  EXPECT_EQ(q.long_bins, p.long_bins);
+  EXPECT_NEAR(q.c_s, p.c_s, 1e-9 * p.c_s);
+  EXPECT_NEAR(q.formation_coefficient, p.formation_coefficient, 1e-9 * p.formation_coefficient);
+  EXPECT_NEAR(q.formation_exponent, p.formation_exponent, 1e-9);
+  for (std::size_t k = 0; k < p.short_bins(); ++k) {
+    EXPECT_NEAR(q.population_rate[k], p.population_rate[k], 1e-9 * p.population_rate[k]);
+    EXPECT_NEAR(q.stress_rate[k], p.stress_rate[k], 1e-9 * p.stress_rate[k]);
+  }
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    EXPECT_NEAR(q.stiffness_scale[k], p.stiffness_scale[k], 1e-6 * p.stiffness_scale[k])
+        << "bin " << k;
+  EXPECT_LT((q.onset_stress - p.onset_stress).norm(), 1e-6 * p.onset_stress.norm());
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    EXPECT_LT((q.fabric[k].nn - p.fabric[k].nn).norm(), 1e-9) << "bin " << k;
+  // law.prm with the uncertainties as comments reads back to the same law.
+  params::Registry r;
+  declare(r);
+  r.parse_string(calibrated_prm(c));
+  const Parameters back = read(r);
+  EXPECT_NEAR(back.c_s, q.c_s, 1e-12 * q.c_s);
+  EXPECT_EQ(back.stiffness_scale.size(), q.stiffness_scale.size());
+  EXPECT_NE(calibrated_prm(c).find("# standard error"), std::string::npos);
+}
+
+TEST(Calibration, IntervalsCoverTheTruthAndPredictAHeldOutRate) {
+  // 100 noisy synthetic data sets at gd = 0.5, 1, 2 from the known law. For each, the fit's 95%
+  // intervals are checked against the truth, and its prediction of gd = 4 (held out) against a
+  // noisy data set there: |prediction - data| <= 1.96 sqrt(se_prediction^2 + se_data^2).
+  // Coverage must be 88-99% (binomial, 100 trials at p = 0.95: 1.8 sd above, 3.2 below).
+  const Parameters p = truth();
+  std::vector<CalibrationRun> exact;
+  for (double gd : {0.5, 1.0, 2.0})
+    exact.push_back(forward_run(p, gd));
+  const CalibrationRun held_exact = forward_run(p, 4.0);
+  std::mt19937_64 rng(20261214);
+  const int sets = 100;
+  int cover_cs = 0, cover_nu = 0, cover_beta = 0, cover_all = 0, count_all = 0;
+  int cover_rate = 0, cover_scale = 0, cover_onset = 0;
+  int group[4] = {0, 0, 0, 0}, per_bin[16] = {};
+  // The stiffness scales the design resolves, decided before the trials from the errors the
+  // noise-free fit states (< 20% relative); the others (ages < 0.1, where the onset stress
+  // dominates, and the sparse last bins) are noise-limited and reported as such.
+  std::vector<std::size_t> resolved;
+  {
+    std::vector<CalibrationRun> runs = exact;
+    std::mt19937_64 r0(1);
+    for (auto& r : runs) {
+      const CalibrationRun e = noisy(r, r0);
+      r.S_error = e.S_error;
+      r.n_error = e.n_error;
+      r.hazard_error = e.hazard_error;
+      r.stress_rate_error = e.stress_rate_error;
+      r.formation_error = e.formation_error;
+    }
+    const Calibration c0 = calibrate(runs);
+    for (std::size_t k = 0; k < p.bins(); ++k) {
+      if (c0.stiffness_scale_error[k] < 0.2 * p.stiffness_scale[k])
+        resolved.push_back(k);
+      // A scale the data cannot resolve (error above 60%, or held at the bound) is reported.
+      if (!(c0.stiffness_scale_error[k] <= 0.6 * c0.parameters.stiffness_scale[k])) {
+        EXPECT_TRUE(c0.noise_limited[k]) << "bin " << k;
+      }
+    }
+    ASSERT_GE(resolved.size(), 8u);
+  }
+  int held_xz = 0, held_p = 0, held_nu = 0, wrong_xz = 0;
+  const std::size_t probe_scale = 8; // [2, 3): well measured
+  for (int s = 0; s < sets; ++s) {
+    std::vector<CalibrationRun> runs;
+    for (const auto& e : exact)
+      runs.push_back(noisy(e, rng));
+    const Calibration c = calibrate(runs);
+    const Parameters& q = c.parameters;
+    cover_cs += q.c_s >= 0.0 && p.c_s >= c.c_s_lo && p.c_s <= c.c_s_hi;
+    cover_nu +=
+        covers(p.formation_coefficient, q.formation_coefficient, c.formation_coefficient_error);
+    cover_beta += covers(p.formation_exponent, q.formation_exponent, c.formation_exponent_error);
+    cover_rate += covers(p.population_rate[3], q.population_rate[3], c.population_rate_error[3]);
+    cover_scale += covers(p.stiffness_scale[probe_scale], q.stiffness_scale[probe_scale],
+                          c.stiffness_scale_error[probe_scale]);
+    cover_onset += covers(p.onset_stress(0, 2), q.onset_stress(0, 2), c.onset_error(0, 2));
+    // Pooled over every parameter whose data are not noise-limited in the truth.
+    for (std::size_t k = 0; k < p.short_bins(); ++k) {
+      group[0] += covers(p.population_rate[k], q.population_rate[k], c.population_rate_error[k]);
+      group[1] += covers(p.stress_rate[k], q.stress_rate[k], c.stress_rate_error[k]);
+    }
+    for (std::size_t k : resolved) {
+      const bool in =
+          covers(p.stiffness_scale[k], q.stiffness_scale[k], c.stiffness_scale_error[k]);
+      per_bin[k] += in;
+      group[2] += in;
+    }
+    for (int i = 0; i < 3; ++i)
+      group[3] += covers(p.onset_stress(i, i), q.onset_stress(i, i), c.onset_error(i, i));
+    count_all += 2 * int(p.short_bins()) + int(resolved.size()) + 3;
+
+    const CalibrationRun held = noisy(held_exact, rng);
+    Mat3 data = Mat3::Zero(), data_var = Mat3::Zero();
+    for (std::size_t k = 0; k < held.S.size(); ++k) {
+      data += held.S[k];
+      data_var += held.S_error[k].cwiseProduct(held.S_error[k]);
+    }
+    const Prediction pr = predict(c, 4.0);
+    auto inside = [](double pred, double se_pred, double d, double se_d) {
+      return std::abs(pred - d) <= 1.959964 * std::sqrt(se_pred * se_pred + se_d * se_d);
+    };
+    held_xz += inside(pr.total(0, 2), pr.total_error(0, 2), data(0, 2), std::sqrt(data_var(0, 2)));
+    const double dp = -data.trace() / 3.0, se_dp = std::sqrt(data_var.trace()) / 3.0;
+    held_p += inside(pr.pressure, pr.pressure_error, dp, se_dp);
+    held_nu += inside(pr.formation, pr.formation_error, held.formation, held.formation_error);
+    // Negative control: the same law with the formation exponent 0.2 higher (nu 32% higher at
+    // gd = 4, 15% at gd = 2) mispredicts the held-out pressure.
+    Eigen::VectorXd th = c.theta;
+    th(long(2 * c.short_bins + 2)) += 0.2;
+    Calibration wrong = c;
+    wrong.theta = th;
+    wrong.parameters = c.parameters_of(th);
+    const Prediction pw = predict(wrong, 4.0);
+    wrong_xz += inside(pw.pressure, pr.pressure_error, dp, se_dp);
+  }
+  for (std::size_t k : resolved)
+    std::printf("coverage g_%zu: %d\n", k, per_bin[k]);
+  cover_all = group[0] + group[1] + group[2] + group[3];
+  const double all = double(cover_all) / count_all;
+  std::printf("pooled coverage by group: 1/tau_g %.3f, 1/tau_S %.3f, resolved g_k %.3f, onset "
+              "diagonal %.3f\n",
+              group[0] / (7.0 * sets), group[1] / (7.0 * sets),
+              group[2] / (double(resolved.size()) * sets), group[3] / (3.0 * sets));
+  std::printf("coverage of 95%% intervals over %d data sets: c_s %d, nu_1 %d, beta %d, "
+              "1/tau_g,3 %d, g_8 %d, onset_xz %d; pooled %.3f of %d\n"
+              "held-out gd = 4 within stated uncertainty: sigma_xz %d, pressure %d, nu %d; "
+              "formation exponent + 0.2: pressure %d\n",
+              sets, cover_cs, cover_nu, cover_beta, cover_rate, cover_scale, cover_onset, all,
+              count_all, held_xz, held_p, held_nu, wrong_xz);
+  for (int v : {cover_cs, cover_nu, cover_beta, cover_rate, cover_scale, cover_onset, held_xz,
+                held_p, held_nu}) {
+    EXPECT_GE(v, 88);
+    EXPECT_LE(v, 99);
+  }
+  EXPECT_GE(all, 0.88);
+  EXPECT_LE(all, 0.99);
+  EXPECT_LT(wrong_xz, 50);
+}
+
+namespace {
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+/// A run file with /age_statistics but only some of the datasets the fit needs.
+std::string partial_run_file(const std::string& name, double shear_rate) {
+  const std::string path = ::testing::TempDir() + name;
+  h5::File f = h5::File::create(path);
+  const h5::Location g = f.group("age_statistics");
+  AgePartition::standard().write(g, "age_partition");
+  g.attr("shear_rate", shear_rate);
+  g.attr("particles", std::int64_t(500));
+  g.attr("volume", 1000.0);
+  g.attr("tail_start", 2.0);
+  const std::size_t K = AgePartition::standard().size();
+  g.write("spectrum/n", std::vector<double>(K, 0.1));
+  g.write("spectrum/S", std::vector<double>(9 * K, -0.1), h5::Shape{K, 3, 3});
+  f.commit();
+  return path;
+}
+
+} // namespace
+
+TEST(FitMain, MissingDatasetsAreNamedInOneLineAndNothingIsOverwritten) {
+  const std::string run = partial_run_file("fit_partial.h5", 0.1);
+  try {
+    read_calibration_run(run);
+    FAIL() << "a run file without the statistics was accepted";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_EQ(m.find('\n'), std::string::npos);
+    EXPECT_NE(m.find("/age_statistics/spectrum/S_error"), std::string::npos) << m;
+    EXPECT_NE(m.find("/age_statistics/spectrum/breakage_rate"), std::string::npos) << m;
+    EXPECT_NE(m.find("/age_statistics/rates/formation"), std::string::npos) << m;
+    EXPECT_EQ(m.find("/age_statistics/spectrum/n,"), std::string::npos) << m; // present
+  }
+  const std::string out = ::testing::TempDir() + "fit_keep.prm";
+  {
+    std::ofstream keep(out);
+    keep << "keep\n";
+  }
+  EXPECT_EQ(fit_main({run, "-o", out, "--quiet"}), exit_bad_input);
+  EXPECT_EQ(slurp(out), "keep\n");
+  EXPECT_FALSE(std::ifstream(out + ".part").good());
+  // Not an HDF5 file; no output given; an unknown option; a bad option value.
+  EXPECT_EQ(fit_main({out, "-o", out}), exit_bad_input);
+  EXPECT_EQ(fit_main({run}), exit_bad_input);
+  EXPECT_EQ(fit_main({run, "-o", out, "--frobnicate"}), exit_bad_input);
+  EXPECT_EQ(fit_main({run, "-o", out, "--stiffness", "plastic"}), exit_bad_input);
+  EXPECT_EQ(slurp(out), "keep\n");
+  // A window without shear cannot calibrate Eq. 23.
+  const std::string rest = partial_run_file("fit_rest.h5", 0.0);
+  EXPECT_THROW(read_calibration_run(rest), InputError);
+}
+
+TEST(FitMain, RunsThatCannotBeCombinedAreRefused) {
+  const Parameters p = truth();
+  std::mt19937_64 rng(3);
+  CalibrationRun a = noisy(forward_run(p, 1.0), rng);
+  CalibrationRun b = a;
+  b.partition = AgePartition({0.01, 0.1, 1, 2, 4, 8, 16});
+  EXPECT_THROW(calibrate({a, b}), InputError);
+  // No long-age breaks: c_s cannot be fitted.
+  CalibrationRun c = a;
+  for (std::size_t k = p.short_bins(); k < p.bins(); ++k)
+    c.hazard[k] = c.hazard_error[k] = 0.0;
+  EXPECT_THROW(calibrate({c}), InputError);
+  // A long-age boundary beyond the last edge leaves no long bin.
+  CalibrationOptions o;
+  o.long_age = 100.0;
+  EXPECT_THROW(calibrate({a}, o), InputError);
+}
+
+TEST(FitMain, WritesLawPrmThatPointReads) {
+  // A run file written through the HDF5 layer with every dataset the fit needs (the forward
+  // model's values with stated errors), end to end through fit_main.
+  const Parameters p = truth();
+  std::mt19937_64 rng(5);
+  const CalibrationRun r = noisy(forward_run(p, 1.0), rng);
+  const std::string path = ::testing::TempDir() + "fit_full.h5";
+  {
+    h5::File f = h5::File::create(path);
+    const h5::Location g = f.group("age_statistics");
+    p.partition.write(g, "age_partition");
+    g.attr("shear_rate", 1.0);
+    g.attr("particles", std::int64_t(2000));
+    g.attr("volume", 1000.0);
+    g.attr("tail_start", 1.0);
+    const std::size_t K = p.bins();
+    auto tensors = [&](const std::vector<Mat3>& v) {
+      std::vector<double> out;
+      for (const Mat3& m : v)
+        for (int i = 0; i < 3; ++i)
+          for (int j = 0; j < 3; ++j)
+            out.push_back(m(i, j));
+      return out;
+    };
+    const h5::Shape t{K, 3, 3};
+    g.write("spectrum/n", r.n);
+    g.write("spectrum/n_error", r.n_error);
+    g.write("spectrum/S", tensors(r.S), t);
+    g.write("spectrum/S_error", tensors(r.S_error), t);
+    g.write("spectrum/S_dashpot", tensors(r.S_dashpot), t);
+    g.write("spectrum/S_dashpot_error", tensors(r.S_error), t);
+    g.write("spectrum/breakage_rate", r.hazard);
+    g.write("spectrum/breakage_rate_error", r.hazard_error);
+    g.write("spectrum/breaks", std::vector<double>(K, 100.0));
+    g.write("spectrum/exposure", std::vector<double>(K, 10.0));
+    g.write("spectrum/inverse_tau_S_pressure", r.stress_rate);
+    g.write("spectrum/inverse_tau_S_pressure_error", r.stress_rate_error);
+    std::vector<Mat3> nn;
+    std::vector<double> n4;
+    for (const Fabric& fab : r.fabric) {
+      nn.push_back(fab.nn);
+      // stored order: i <= j <= k <= l lexicographic (docs/hdf5.md)
+      for (int i = 0; i < 3; ++i)
+        for (int j = i; j < 3; ++j)
+          for (int k = j; k < 3; ++k)
+            for (int l = k; l < 3; ++l)
+              n4.push_back(fab.nnnn_mandel()(i == j ? i : 6 - i - j, k == l ? k : 6 - k - l) /
+                           ((i == j ? 1.0 : mandel::sqrt2) * (k == l ? 1.0 : mandel::sqrt2)));
+    }
+    g.write("spectrum/fabric2", tensors(nn), t);
+    g.write("spectrum/fabric4", n4, h5::Shape{K, 15});
+    // per particle: 2 F / (N T) = nu * 2 V / N
+    g.write("rates/formation", std::vector<double>{r.formation * 2.0 * 1000.0 / 2000.0});
+    g.write("rates/formation_error",
+            std::vector<double>{r.formation_error * 2.0 * 1000.0 / 2000.0});
+    f.commit();
+  }
+  const CalibrationRun back = read_calibration_run(path);
+  EXPECT_NEAR(back.formation, r.formation, 1e-12 * r.formation);
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    for (int m = 0; m < 15; ++m)
+      EXPECT_NEAR(back.fabric[k].nnnn[std::size_t(m)], r.fabric[k].nnnn[std::size_t(m)], 1e-12);
+  const std::string out = ::testing::TempDir() + "fit_out.prm";
+  std::remove(out.c_str());
+  ASSERT_EQ(fit_main({path, "-o", out, "--quiet"}), exit_ok);
+  const Parameters q = read_file(out);
+  EXPECT_NEAR(q.c_s, p.c_s, 0.05 * p.c_s); // one rate, 2% hazards: c_s to a few percent
+  EXPECT_EQ(q.formation_exponent, 1.0);    // one shear rate: beta is not fitted
+  EXPECT_FALSE(std::ifstream(out + ".part").good());
+}
