@@ -14,6 +14,7 @@ else()
   message(FATAL_ERROR "clang-format not found: apt-get install clang-format")
 endif()
 add_subdirectory(stats)
+add_subdirectory(validation)
 
 # The validation runner end to end on its fastest case (criteria, report, results.json).
 add_test(NAME validation_smoke COMMAND enduring validate --cases 01_binary_collision

@@ -11,10 +11,15 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 work = sys.argv[1]
-f = h5py.File(os.path.join(work, "run.h5"), "r")
-t = f["series/time"][()]
-s = f["stress/contact"][()] + f["stress/kinetic"][()]
+# The pre-shear (shared with cases 08 and 10) up to the stop, then the stopped branch.
 ts = float(open(os.path.join(work, "stop_time.txt")).read())
+pre = h5py.File(open(os.path.join(work, "preshear_file.txt")).read().strip(), "r")
+f = h5py.File(os.path.join(work, "run.h5"), "r")
+tp = pre["series/time"][()]
+keep = tp < ts - 1e-9
+t = np.concatenate([tp[keep], f["series/time"][()] + ts])
+s = np.concatenate([(pre["stress/contact"][()] + pre["stress/kinetic"][()])[keep],
+                    f["stress/contact"][()] + f["stress/kinetic"][()]])
 labels = {"xz": (0, 2), "xx": (0, 0), "yy": (1, 1), "zz": (2, 2)}
 for name, window in [("stress_history", (0, t[-1])), ("stress_stop_closeup", (ts - 1, ts + 2))]:
     fig, ax = plt.subplots(figsize=(6.4, 4))

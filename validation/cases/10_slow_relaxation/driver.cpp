@@ -1,0 +1,167 @@
+// Case 10: slow stress relaxation under environmental perturbations after a stop (Sec. IV,
+// Eqs. 24-30; README.md). Branches of the shared pre-shear: stopped with random kicks (four
+// replicas: each pre-shear state twice, with different kicks) and stopped without (the control,
+// one replica per state).
+#include "validation/cases/drivers.hpp"
+#include "validation/cases/preshear.hpp"
+#include "validation/cases/support.hpp"
+
+#include "common/hdf5.hpp"
+#include "common/stress.hpp"
+#include "dem/run/ensemble.hpp"
+
+#include <Eigen/Dense>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace enduring::validation {
+
+namespace {
+
+/// Fits of one replica's sigma_xz(t) over [t_b, t_end] (t_s = 0, the stop), x = ln(t / t_b):
+/// the power law of Eq. 28, ln sigma = A - c_l x; the logarithmic law of Eq. 30,
+/// sigma = sigma_b (1 - c x); and the curvature C of ln sigma = A + B x + C x^2, which is 0 for
+/// the power law and -c^2/2 for the logarithmic law (ln(1 - c x) = -c x - c^2 x^2 / 2 - ...).
+struct Fits {
+  double c_l = 0, c_log = 0, curvature = 0, curvature_error = 0, decay = 0, rms_power = 0,
+         rms_log = 0, x_max = 0;
+};
+
+Eigen::VectorXd least_squares(const Eigen::MatrixXd& A, const Eigen::VectorXd& y,
+                              Eigen::VectorXd* error = nullptr) {
+  const Eigen::VectorXd p = A.colPivHouseholderQr().solve(y);
+  if (error) {
+    const double dof = double(A.rows() - A.cols());
+    const double s2 = (A * p - y).squaredNorm() / dof;
+    // Naive (uncorrelated-residual) errors, scaled below by the correlation of the samples.
+    *error = ((A.transpose() * A).inverse().diagonal() * s2).cwiseSqrt();
+  }
+  return p;
+}
+
+Fits fit(const std::string& file, double t_b, double t_end) {
+  const h5::File f = h5::File::open_read(file);
+  std::vector<double> x, s;
+  for (const auto& q : read_stress_series(f))
+    if (q.time >= t_b - 1e-9 && q.time <= t_end + 1e-9) {
+      const Mat3 m = q.total();
+      x.push_back(std::log(q.time / t_b));
+      s.push_back(0.5 * (m(0, 2) + m(2, 0)));
+    }
+  const Eigen::Index n = Eigen::Index(x.size());
+  Eigen::MatrixXd A1(n, 2), A2(n, 3);
+  Eigen::VectorXd ls(n), lin(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    A1(i, 0) = 1.0;
+    A1(i, 1) = x[std::size_t(i)];
+    A2(i, 0) = 1.0;
+    A2(i, 1) = x[std::size_t(i)];
+    A2(i, 2) = x[std::size_t(i)] * x[std::size_t(i)];
+    ls(i) = std::log(s[std::size_t(i)]);
+    lin(i) = s[std::size_t(i)];
+  }
+  Fits r;
+  const Eigen::VectorXd p = least_squares(A1, ls);
+  r.c_l = -p(1);
+  const Eigen::VectorXd q = least_squares(A1, lin);
+  r.c_log = -q(1) / q(0);
+  Eigen::VectorXd err;
+  const Eigen::VectorXd c = least_squares(A2, ls, &err);
+  r.curvature = c(2);
+  r.curvature_error = err(2);
+  r.rms_power = std::sqrt((A1 * p - ls).squaredNorm() / double(n));
+  r.rms_log = std::sqrt((A1 * q - lin).squaredNorm() / double(n)) / q(0);
+  r.x_max = x.back();
+  r.decay = 1.0 - (A1 * q)(n - 1) / q(0); // relative decay of the fitted logarithmic line
+  return r;
+}
+
+std::string prm(const std::string& states, const std::string& segments) {
+  std::ostringstream o;
+  o << "subsection Particles\n  set Preparation = state\n  set State file = " << states
+    << "\nend\nsubsection Schedule\n  set Segments = " << segments
+    << "\nend\nsubsection Age statistics\n  set Enabled = false\nend\n"
+    << "subsection Output\n  set Sample interval = 0.01\n  set VTU = false\nend\n";
+  return o.str();
+}
+
+} // namespace
+
+CaseOutput run_slow_relaxation(const CaseContext& ctx) {
+  const bool quick = ctx.tier == Tier::quick;
+  const Preshear pre = shared_preshear(ctx);
+  // The kicks (paper Sec. IV's environmental perturbations): an impulse of amplitude x m on one
+  // random particle and the opposite on another, kick_rate per particle per unit time.
+  const double amplitude = 0.3, kick_rate = 1.0, duration = quick ? 10.0 : 100.0;
+  const double t_b = 0.5; // after the fast drop of case 07 (about 0.06 time units)
+  std::ostringstream kicked, still;
+  kicked << "stop(duration=" << t_b << "); perturb(amplitude=" << amplitude
+         << ", kick_rate=" << kick_rate << ", duration=" << duration - t_b << ")";
+  still << "stop(duration=" << duration << ")";
+  const std::string four = state_list(pre) + "," + state_list(pre);
+  std::ofstream(ctx.work_dir / "kicked.prm") << prm(four, kicked.str());
+  std::ofstream(ctx.work_dir / "still.prm") << prm(state_list(pre), still.str());
+  const std::string k_out = (ctx.work_dir / "kicked.h5").string();
+  const std::string s_out = (ctx.work_dir / "still.h5").string();
+  run_enduring({"dem", (ctx.work_dir / "kicked.prm").string(), "-o", k_out, "--quiet"}, 4,
+               (ctx.work_dir / "kicked.log").string());
+  run_enduring({"dem", (ctx.work_dir / "still.prm").string(), "-o", s_out, "--quiet"}, pre.replicas,
+               (ctx.work_dir / "still.log").string());
+
+  std::vector<double> cl, clog, curv, curv_err, decay, rms_p, rms_l, cl0, decay0;
+  double x_max = 0;
+  for (int r = 0; r < 4; ++r) {
+    const Fits q = fit(dem::replica_file(k_out, r), t_b, duration);
+    cl.push_back(q.c_l);
+    clog.push_back(q.c_log);
+    curv.push_back(q.curvature);
+    curv_err.push_back(q.curvature_error);
+    decay.push_back(q.decay);
+    rms_p.push_back(q.rms_power);
+    rms_l.push_back(q.rms_log);
+    x_max = q.x_max;
+  }
+  for (int r = 0; r < pre.replicas; ++r) {
+    const Fits q = fit(dem::replica_file(s_out, r), t_b, duration);
+    cl0.push_back(q.c_l);
+    decay0.push_back(q.decay);
+  }
+  CaseOutput o;
+  const Measurement c = replica_mean(cl), c0 = replica_mean(cl0), d = replica_mean(decay),
+                    C = replica_mean(curv);
+  o.values["c_l"] = c;
+  o.values["c_l_without_kicks"] = c0;
+  o.values["c_log"] = replica_mean(clog);
+  o.values["relative_decay"] = d;
+  o.values["relative_decay_without_kicks"] = replica_mean(decay0);
+  o.values["curvature"] = C;
+  o.values["rms_residual_power"] = replica_mean(rms_p);
+  o.values["rms_residual_log"] = replica_mean(rms_l);
+  o.values["decay_in_sigma"] = {d.value / d.error, 0.0};
+  o.values["c_l_in_sigma"] = {c.value / c.error, 0.0};
+  o.values["kicks_speed_relaxation_in_sigma"] = {
+      (c.value - c0.value) / std::hypot(c.error, c0.error), 0.0};
+  // Eq. 30's argument: the laws differ in the curvature of ln sigma against ln t, C = 0 against
+  // -c^2/2. Their separation now, in standard errors of C, and the ln-time range X at which it
+  // would reach 3 (at a fixed number of samples the error of a quadratic coefficient falls as
+  // 1/X^2), as the time after the stop.
+  const double expected = 0.5 * c.value * c.value;
+  const double sep = expected / C.error;
+  o.values["log_vs_power_separation_in_sigma"] = {sep, 0.0};
+  o.values["curvature_in_sigma"] = {C.value / C.error, 0.0};
+  const double x_needed = x_max * std::sqrt(3.0 / std::max(sep, 1e-300));
+  o.values["time_to_tell_the_laws_apart"] = {t_b * std::exp(x_needed), 0.0};
+  o.values["ln_time_range"] = {x_max, 0.0};
+  o.notes.push_back(
+      "Kicks of amplitude " + std::to_string(amplitude) + " at " + std::to_string(kick_rate) +
+      " per particle per unit time from t_b = 0.5 after the stop; fits over [t_b, " +
+      std::to_string(duration) + "]; 4 kicked replicas (each pre-shear state twice, own kicks), " +
+      "2 unkicked. The curvature test: ln sigma = A + B x + C x^2 with x = ln(t/t_b); the power "
+      "law has C = 0, the logarithmic law C = -c^2/2.");
+  return o;
+}
+
+} // namespace enduring::validation

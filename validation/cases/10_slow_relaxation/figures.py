@@ -1,0 +1,40 @@
+#!/usr/bin/python3
+"""Figures of case 10: sigma_xz after the stop, with and without kicks, on a log time axis,
+with the power-law and logarithmic fits of replica 0."""
+import os
+import sys
+
+import h5py
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+work = sys.argv[1]
+fig, ax = plt.subplots(figsize=(6.4, 4))
+tb = 0.5
+for name, style in [("kicked", "-"), ("still", "--")]:
+    for r in range(4 if name == "kicked" else 2):
+        path = os.path.join(work, "%s.replica%d.h5" % (name, r))
+        if not os.path.exists(path):
+            continue
+        f = h5py.File(path, "r")
+        t = f["stress/time"][()]
+        s = f["stress/contact"][()] + f["stress/kinetic"][()]
+        sxz = 0.5 * (s[:, 0, 2] + s[:, 2, 0])
+        m = t >= tb
+        ax.plot(t[m], sxz[m], style, lw=0.7, label="%s %d" % (name, r))
+        if name == "kicked" and r == 0:
+            x = np.log(t[m] / tb)
+            p = np.polyfit(x, np.log(sxz[m]), 1)
+            q = np.polyfit(x, sxz[m], 1)
+            ax.plot(t[m], np.exp(np.polyval(p, x)), "k-", lw=1.2, label="power law (Eq. 28)")
+            ax.plot(t[m], np.polyval(q, x), "k:", lw=1.2, label="logarithmic (Eq. 30)")
+ax.set_xscale("log")
+ax.set_xlabel("time after the stop")
+ax.set_ylabel("sigma_xz")
+ax.set_title("Slow relaxation under perturbations (Sec. IV)")
+ax.legend(fontsize=7)
+fig.tight_layout()
+fig.savefig(os.path.join(work, "slow_relaxation.png"), dpi=110)
