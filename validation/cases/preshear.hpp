@@ -1,8 +1,8 @@
-// The shared pre-shear: the cases that start from a sheared state (08 oscillatory shear, 10
-// slow relaxation) branch from the end state of one steady-shear ensemble per tier
-// (validation/cases/shared/preshear_TIER.prm, two replicas), run once and reused while its
-// input and the code version are unchanged. Concurrent cases (validate --jobs) wait for the
-// one that runs it.
+// The shared pre-shear: the cases that start from a sheared state (07 shear stop, 08
+// oscillatory shear, 10 slow relaxation) branch from the end states of one steady-shear
+// ensemble per tier (validation/cases/shared/preshear_TIER.prm, two replicas), a shared run of
+// support.hpp: run once, reused while its input, the program and the tier are unchanged, and
+// locked so that concurrent cases (validate --jobs) wait for the one that runs it.
 #pragma once
 
 #include "validation/case.hpp"
