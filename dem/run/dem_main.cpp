@@ -14,6 +14,7 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <exception>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -66,7 +67,9 @@ struct MpiSession {
     MPI_Comm_size(MPI_COMM_WORLD, &size);
   }
   ~MpiSession() {
-    if (owner)
+    // Leaving by an exception: no MPI_Finalize, which would wait for ranks that are still
+    // running; the program's error handler aborts them all (validation/cli/main.cpp).
+    if (owner && std::uncaught_exceptions() == 0)
       MPI_Finalize();
   }
 };
@@ -187,16 +190,18 @@ int dem_main(const std::vector<std::string>& args) {
   const bool progress = !quiet && isatty(STDERR_FILENO);
   const double end = spec.config.shear.end_time();
   const double interval = spec.output.sample_interval;
-  const std::string stem = out.stem().string();
+  // Per replica (run.replicaR.h5 -> run.replicaR_NNNN.vtu): ranks never share a file name.
+  const std::filesystem::path run_path = spec.output.file;
+  const std::string stem = run_path.stem().string();
   auto take_snapshot = [&]() {
     writer.snapshot(sim);
     if (spec.output.vtu) {
       char name[64];
       std::snprintf(name, sizeof name, "_%04zu.vtu", plan.vtus.size());
-      const std::filesystem::path vtu = out.parent_path() / (stem + name);
+      const std::filesystem::path vtu = run_path.parent_path() / (stem + name);
       write_vtu(vtu.string(), sim);
       plan.vtus.emplace_back(sim.time(), vtu.filename().string());
-      write_pvd((out.parent_path() / (stem + ".pvd")).string(), plan.vtus);
+      write_pvd((run_path.parent_path() / (stem + ".pvd")).string(), plan.vtus);
     }
   };
   auto save = [&]() {

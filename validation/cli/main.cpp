@@ -13,6 +13,7 @@
 #include <cstdlib>
 #include <exception>
 #include <iostream>
+#include <mpi.h>
 
 namespace enduring::cli {
 
@@ -21,6 +22,20 @@ bool wants_help(const Args& args) {
     if (a == "--help" || a == "-h")
       return true;
   return false;
+}
+
+/// An error under MPI with other ranks still running (an ensemble): end them all with the
+/// error's exit code instead of leaving them waiting at the next collective call.
+int abort_other_ranks(int code) {
+  int initialized = 0, finalized = 0, size = 1;
+  MPI_Initialized(&initialized);
+  MPI_Finalized(&finalized);
+  if (initialized && !finalized) {
+    MPI_Comm_size(MPI_COMM_WORLD, &size);
+    if (size > 1)
+      MPI_Abort(MPI_COMM_WORLD, code);
+  }
+  return code;
 }
 
 int run_bench(const Args& args) {
@@ -148,10 +163,10 @@ int main(int argc, char** argv) {
       return c.run(rest);
     } catch (const InputError& e) {
       std::cerr << "enduring " << c.name << ": error: " << e.what() << "\n";
-      return exit_bad_input;
+      return abort_other_ranks(exit_bad_input);
     } catch (const std::exception& e) {
       std::cerr << "enduring " << c.name << ": failed: " << e.what() << "\n";
-      return exit_failure;
+      return abort_other_ranks(exit_failure);
     }
   }
   std::cerr
