@@ -19,6 +19,7 @@
 #include "fem/age_spectrum_material.hpp"
 #include "fem/couette_cell.hpp"
 #include "fem/couette_main.hpp"
+#include "tests/fem/mpi_scratch.hpp"
 
 #include "common/error.hpp"
 #include "common/hdf5.hpp"
@@ -39,12 +40,10 @@
 using namespace enduring;
 using namespace enduring::fem;
 namespace fs = std::filesystem;
+using enduring::fem::test::mpi_scratch;
+using enduring::fem::test::root;
 
 namespace {
-
-bool root() {
-  return dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD) == 0;
-}
 
 // A thin gap, 4 x 2 cells of Q2: 72 quadrature points and 6 wall probes.
 CellParameters thin_gap(const std::string& schedule, double dt) {
@@ -217,18 +216,6 @@ TEST(CouetteRestart, SavedCellContinuesIdentically) {
 
 namespace {
 
-fs::path scratch_directory() {
-  MPI_Barrier(MPI_COMM_WORLD);
-  const auto id = dealii::Utilities::MPI::broadcast(MPI_COMM_WORLD, static_cast<long>(getpid()));
-  const fs::path d = fs::temp_directory_path() / ("enduring_fem_ckpt_" + std::to_string(id));
-  if (root()) {
-    fs::remove_all(d);
-    fs::create_directories(d);
-  }
-  MPI_Barrier(MPI_COMM_WORLD);
-  return d;
-}
-
 std::string read_text(const fs::path& f) {
   std::ifstream in(f);
   std::ostringstream o;
@@ -243,7 +230,7 @@ TEST(CouetteRestart, InterruptedProgramGivesTheSameOutputs) {
   // checkpoint written), refused without --restart, then continued with --restart: the
   // torque history, the profiles (one before, one after the stop), the CSV files and the .pvd
   // record equal those of an uninterrupted run, and the checkpoint files are gone.
-  const fs::path d = scratch_directory();
+  const fs::path d = mpi_scratch("enduring_fem_ckpt_");
   const std::string law_file = (d / "law.prm").string();
   if (root()) {
     std::ofstream(law_file) << law::to_prm(law::Parameters::example());

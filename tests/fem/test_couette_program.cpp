@@ -7,6 +7,7 @@
 #include "fem/couette_cell.hpp"
 #include "fem/couette_main.hpp"
 #include "fem/maxwell.hpp"
+#include "tests/fem/mpi_scratch.hpp"
 
 #include "common/error.hpp"
 #include "common/hdf5.hpp"
@@ -28,12 +29,10 @@
 using namespace enduring;
 using namespace enduring::fem;
 namespace fs = std::filesystem;
+using enduring::fem::test::mpi_scratch;
+using enduring::fem::test::root;
 
 namespace {
-
-bool root() {
-  return dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD) == 0;
-}
 
 // The law's single-cohort option: one age bin [0, inf), constant population rate 0 and stress
 // rate 1/tau, isotropic stiffness 2 G, no formation, no clamp; every point starts with one
@@ -208,21 +207,6 @@ TEST(AgeSpectrumAdapter, ExampleLawRunsInTheCell) {
 
 namespace {
 
-// A fresh directory under the system's temporary directory, one per test run (named after
-// rank 0's process id, so ctest may run the 1- and 2-rank tests together).
-fs::path scratch() {
-  // Every rank has finished with the previous test's files before rank 0 removes them.
-  MPI_Barrier(MPI_COMM_WORLD);
-  const auto id = dealii::Utilities::MPI::broadcast(MPI_COMM_WORLD, static_cast<long>(getpid()));
-  const fs::path d = fs::temp_directory_path() / ("enduring_fem_test_" + std::to_string(id));
-  if (root()) {
-    fs::remove_all(d);
-    fs::create_directories(d);
-  }
-  MPI_Barrier(MPI_COMM_WORLD);
-  return d;
-}
-
 std::string write(const fs::path& file, const std::string& text) {
   if (root())
     std::ofstream(file) << text;
@@ -255,7 +239,7 @@ end
 } // namespace
 
 TEST(CouetteProgram, BadInputStopsBeforeAnyWork) {
-  const fs::path d = scratch();
+  const fs::path d = mpi_scratch("enduring_fem_test_");
   const std::string good = write(d / "cell.prm", small_cell);
   const std::string out = (d / "out.h5").string();
   const auto fails = [&](const std::vector<std::string>& args, const std::string& key) {
@@ -299,7 +283,7 @@ TEST(CouetteProgram, BadInputStopsBeforeAnyWork) {
 TEST(CouetteProgram, SIInputGivesTheSameRunInSIUnits) {
   // The small cell in SI (R = 50 um, rho_s = 2650 kg/m^3, time unit 2 ms): lengths, times,
   // rates and the modulus converted; the torque comes back converted.
-  const fs::path d = scratch();
+  const fs::path d = mpi_scratch("enduring_fem_test_");
   const units::SIScale si;
   using units::Quantity;
   const auto v = [&](Quantity q, double x) {
@@ -337,7 +321,7 @@ TEST(CouetteProgram, SIInputGivesTheSameRunInSIUnits) {
 
 TEST(CouetteProgram, RunsWithALawFile) {
   // --law LAW.prm: the documented example law written by coupling/ and read back.
-  const fs::path d = scratch();
+  const fs::path d = mpi_scratch("enduring_fem_test_");
   const std::string law_file = write(d / "law.prm", law::to_prm(law::Parameters::example()));
   const std::string cell =
       write(d / "cell.prm", std::string(small_cell) + "subsection Schedule\n set Segments = "
@@ -367,7 +351,7 @@ TEST(CouetteProgram, PrintsDocumentedDefaults) {
 }
 
 TEST(CouetteProgram, WritesTorqueProfilesAndFields) {
-  const fs::path d = scratch();
+  const fs::path d = mpi_scratch("enduring_fem_test_");
   const std::string out = (d / "run.h5").string();
   EXPECT_EQ(couette_main({write(d / "cell.prm", small_cell), "--material", "maxwell", "-o", out}),
             0);
