@@ -15,6 +15,8 @@ CaseOutput run_life_spans(const CaseContext& ctx);
 CaseOutput run_formation_breakage(const CaseContext& ctx);
 CaseOutput run_relaxation_time(const CaseContext& ctx);
 CaseOutput run_lammps_crosscheck(const CaseContext& ctx);
+CaseOutput run_law_vs_dem(const CaseContext& ctx);
+CaseOutput run_couette_cell(const CaseContext& ctx);
 /// Whether Debian's LAMMPS (`lmp`, or $ENDURING_LAMMPS) can be started (case 12).
 bool lammps_available();
 

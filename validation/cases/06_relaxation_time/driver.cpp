@@ -1,5 +1,6 @@
 // Case 06: the long-age relaxation time against the shear rate, tau_g gamma_dot = c_s
 // (Eq. 23) (README.md).
+#include "validation/cases/branches.hpp"
 #include "validation/cases/drivers.hpp"
 #include "validation/cases/support.hpp"
 
@@ -20,34 +21,11 @@ struct RatePoint {
   double pressure = 0, inertial = 0;
 };
 
-std::string read_all(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-RatePoint run_rate(const CaseContext& ctx, double rate, double transient, double window) {
-  const bool quick = ctx.tier == Tier::quick;
+RatePoint run_rate(const CaseContext& ctx, double rate) {
+  double start = 0, end = 0;
+  const SharedRun r = relaxation_rate_run(ctx, rate, &start, &end);
   std::ostringstream name;
   name << "rate_" << rate;
-  const double melt = 5.0, start = melt + transient / rate, end = start + window / rate;
-  std::ostringstream prm;
-  prm << read_all(ctx.case_dir / (quick ? "quick.prm" : "paper.prm"))
-      << "\n# appended by the driver for gamma_dot = " << rate << "\nsubsection Schedule\n"
-      << "  set Segments = ";
-  if (rate == 0.2)
-    prm << "steady(rate=0.2, duration=" << end << ")\n";
-  else
-    prm << "steady(rate=0.2, duration=" << melt << "); steady(rate=" << rate
-        << ", duration=" << end - melt << ")\n";
-  prm << "end\nsubsection Age statistics\n  set Window start = " << start
-      << "\n  set Tail start = " << 0.2 / rate << "\n  set Sampling interval = " << 0.001 / rate
-      << "\nend\n";
-  const auto file = ctx.work_dir / (name.str() + ".prm");
-  std::ofstream(file) << prm.str();
-  const SharedRun r = shared_dem_run(
-      ctx, "relaxation_" + std::string(quick ? "quick_" : "paper_") + name.str(), file, 1);
   RatePoint p;
   p.rate = rate;
   const Series tau = read_dataset(r.file, "tail/tau_g");
@@ -74,15 +52,14 @@ RatePoint run_rate(const CaseContext& ctx, double rate, double transient, double
 
 CaseOutput run_relaxation_time(const CaseContext& ctx) {
   const bool quick = ctx.tier == Tier::quick;
-  const std::vector<double> rates = quick ? std::vector<double>{0.025, 0.05, 0.1, 0.2}
-                                          : std::vector<double>{0.0125, 0.025, 0.05, 0.1, 0.2};
+  const std::vector<double> rates = relaxation_rates(ctx.tier);
   const double transient = quick ? 0.5 : 1.0, window = quick ? 1.0 : 4.0;
   // Two single-rank runs at a time (the machine's two cores), slowest first.
   std::vector<RatePoint> pts(rates.size());
   for (std::size_t i = 0; i < rates.size(); i += 2) {
-    auto a = std::async(std::launch::async, run_rate, std::cref(ctx), rates[i], transient, window);
+    auto a = std::async(std::launch::async, run_rate, std::cref(ctx), rates[i]);
     if (i + 1 < rates.size())
-      pts[i + 1] = run_rate(ctx, rates[i + 1], transient, window);
+      pts[i + 1] = run_rate(ctx, rates[i + 1]);
     pts[i] = a.get();
   }
   CaseOutput o;

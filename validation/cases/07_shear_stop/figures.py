@@ -14,7 +14,7 @@ work = sys.argv[1]
 # The pre-shear (shared with cases 08 and 10) up to the stop, then the stopped branch.
 ts = float(open(os.path.join(work, "stop_time.txt")).read())
 pre = h5py.File(open(os.path.join(work, "preshear_file.txt")).read().strip(), "r")
-f = h5py.File(os.path.join(work, "run.h5"), "r")
+f = h5py.File(open(os.path.join(work, "stop_file.txt")).read().strip(), "r")
 tp = pre["series/time"][()]
 keep = tp < ts - 1e-9
 t = np.concatenate([tp[keep], f["series/time"][()] + ts])

@@ -14,7 +14,9 @@ import numpy as np  # noqa: E402
 work = sys.argv[1]
 fig, axes = plt.subplots(1, 2, figsize=(10, 4))
 for ax, tag in zip(axes, ["0.001", "0.01"]):
-    f = h5py.File(os.path.join(work, "osc_%s.replica0.h5" % tag), "r")
+    # The branch is a shared run (validation/cases/branches.hpp): its merged file's path.
+    merged = open(os.path.join(work, "osc_%s.run" % tag)).read().strip()
+    f = h5py.File(merged[:-3] + ".replica0.h5", "r")
     t = f["series/time"][()]
     g = f["series/strain"][()]
     s = f["stress/contact"][()] + f["stress/kinetic"][()]

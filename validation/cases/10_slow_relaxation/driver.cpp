@@ -2,6 +2,7 @@
 // Eqs. 24-30; README.md). Branches of the shared pre-shear: stopped with random kicks (four
 // replicas: each pre-shear state twice, with different kicks) and stopped without (the control,
 // one replica per state).
+#include "validation/cases/branches.hpp"
 #include "validation/cases/drivers.hpp"
 #include "validation/cases/preshear.hpp"
 #include "validation/cases/support.hpp"
@@ -79,38 +80,16 @@ Fits fit(const std::string& file, double t_b, double t_end) {
   return r;
 }
 
-std::string prm(const std::string& states, const std::string& segments) {
-  std::ostringstream o;
-  o << "subsection Particles\n  set Preparation = state\n  set State file = " << states
-    << "\nend\nsubsection Schedule\n  set Segments = " << segments
-    << "\nend\nsubsection Age statistics\n  set Enabled = false\nend\n"
-    << "subsection Output\n  set Sample interval = 0.01\n  set VTU = false\nend\n";
-  return o.str();
-}
-
 } // namespace
 
 CaseOutput run_slow_relaxation(const CaseContext& ctx) {
-  const bool quick = ctx.tier == Tier::quick;
   const Preshear pre = shared_preshear(ctx);
-  // The kicks (paper Sec. IV's environmental perturbations): an impulse of amplitude x m on one
-  // random particle and the opposite on another, kick_rate per particle per unit time.
-  const double amplitude = 0.3, kick_rate = 1.0, duration = quick ? 10.0 : 100.0;
-  const double t_b = 0.5; // after the fast drop of case 07 (about 0.06 time units)
-  std::ostringstream kicked, still;
-  kicked << "stop(duration=" << t_b << "); perturb(amplitude=" << amplitude
-         << ", kick_rate=" << kick_rate << ", duration=" << duration - t_b << ")";
-  still << "stop(duration=" << duration << ")";
-  const std::string four = state_list(pre) + "," + state_list(pre);
-  std::ofstream(ctx.work_dir / "kicked.prm") << prm(four, kicked.str());
-  std::ofstream(ctx.work_dir / "still.prm") << prm(state_list(pre), still.str());
-  const std::string k_out = (ctx.work_dir / "kicked.h5").string();
-  const std::string s_out = (ctx.work_dir / "still.h5").string();
-  run_enduring({"dem", (ctx.work_dir / "kicked.prm").string(), "-o", k_out, "--quiet"}, 4,
-               (ctx.work_dir / "kicked.log").string());
-  run_enduring({"dem", (ctx.work_dir / "still.prm").string(), "-o", s_out, "--quiet"}, pre.replicas,
-               (ctx.work_dir / "still.log").string());
-
+  const KickPlan plan = kick_plan(ctx.tier);
+  const double amplitude = plan.amplitude, kick_rate = plan.kick_rate, duration = plan.duration;
+  const double t_b = plan.t_b;
+  const SlowRuns runs = slow_relaxation_runs(ctx, pre);
+  const std::string k_out = runs.kicked.file, s_out = runs.still.file;
+  std::ofstream(ctx.work_dir / "runs.txt") << k_out << "\n" << s_out << "\n";
   std::vector<double> cl, clog, curv, curv_err, decay, rms_p, rms_l, cl0, decay0;
   double x_max = 0;
   for (int r = 0; r < 4; ++r) {

@@ -14,9 +14,11 @@ import numpy as np  # noqa: E402
 work = sys.argv[1]
 fig, ax = plt.subplots(figsize=(6.4, 4))
 tb = 0.5
+# The kicked and unkicked branches are shared runs (validation/cases/branches.hpp).
+runs = dict(zip(["kicked", "still"], open(os.path.join(work, "runs.txt")).read().split()))
 for name, style in [("kicked", "-"), ("still", "--")]:
     for r in range(4 if name == "kicked" else 2):
-        path = os.path.join(work, "%s.replica%d.h5" % (name, r))
+        path = runs[name][:-3] + ".replica%d.h5" % r
         if not os.path.exists(path):
             continue
         f = h5py.File(path, "r")

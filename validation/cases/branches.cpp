@@ -1,0 +1,273 @@
+#include "validation/cases/branches.hpp"
+
+#include "common/hdf5.hpp"
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <fstream>
+#include <future>
+#include <sstream>
+
+namespace enduring::validation {
+
+namespace {
+
+constexpr double pi = 3.14159265358979323846;
+
+std::string read_all(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string tier_prefix(Tier t) {
+  return t == Tier::quick ? "quick_" : "paper_";
+}
+
+// The input of a branch of the shared pre-shear.
+std::string branch_prm(const std::string& states, const std::string& segments,
+                       double sample_interval, bool statistics) {
+  std::ostringstream o;
+  o << "subsection Particles\n  set Preparation = state\n  set State file = " << states
+    << "\nend\nsubsection Schedule\n  set Segments = " << segments << "\nend\n";
+  if (!statistics)
+    o << "subsection Age statistics\n  set Enabled = false\nend\n";
+  o << "subsection Output\n  set Sample interval = " << sample_interval
+    << "\n  set VTU = false\nend\n";
+  return o.str();
+}
+
+} // namespace
+
+std::vector<double> relaxation_rates(Tier tier) {
+  return tier == Tier::quick ? std::vector<double>{0.025, 0.05, 0.1, 0.2}
+                             : std::vector<double>{0.0125, 0.025, 0.05, 0.1, 0.2};
+}
+
+SharedRun relaxation_rate_run(const CaseContext& ctx, double rate, double* window_start,
+                              double* window_end) {
+  const bool quick = ctx.tier == Tier::quick;
+  const double transient = quick ? 0.5 : 1.0, window = quick ? 1.0 : 4.0;
+  std::ostringstream name;
+  name << "rate_" << rate;
+  const double melt = 5.0, start = melt + transient / rate, end = start + window / rate;
+  std::ostringstream prm;
+  prm << read_all(ctx.case_dir.parent_path() / "06_relaxation_time" /
+                  (quick ? "quick.prm" : "paper.prm"))
+      << "\n# appended by the driver for gamma_dot = " << rate << "\nsubsection Schedule\n"
+      << "  set Segments = ";
+  if (rate == 0.2)
+    prm << "steady(rate=0.2, duration=" << end << ")\n";
+  else
+    prm << "steady(rate=0.2, duration=" << melt << "); steady(rate=" << rate
+        << ", duration=" << end - melt << ")\n";
+  prm << "end\nsubsection Age statistics\n  set Window start = " << start
+      << "\n  set Tail start = " << 0.2 / rate << "\n  set Sampling interval = " << 0.001 / rate
+      << "\nend\n";
+  const auto file = ctx.work_dir / (name.str() + ".prm");
+  std::ofstream(file) << prm.str();
+  if (window_start)
+    *window_start = start;
+  if (window_end)
+    *window_end = end;
+  return shared_dem_run(ctx, "relaxation_" + tier_prefix(ctx.tier) + name.str(), file, 1);
+}
+
+double stop_duration(Tier tier) {
+  return tier == Tier::quick ? 3.0 : 5.0;
+}
+
+SharedRun shear_stop_run(const CaseContext& ctx, const Preshear& pre) {
+  std::ostringstream seg;
+  seg << "stop(duration=" << stop_duration(ctx.tier) << ")";
+  const auto prm = ctx.work_dir / "stop.prm";
+  std::ofstream(prm) << branch_prm(state_list(pre), seg.str(), 0.01, true);
+  return shared_dem_run(ctx, "stop_" + to_string(ctx.tier), prm, pre.replicas);
+}
+
+std::vector<StressSample> joined_series(const std::string& before_file,
+                                        const std::string& after_file, double t_stop) {
+  // Before: the pre-shear up to t_stop; after: the branch that stops, its times shifted by t_stop.
+  std::vector<StressSample> samples;
+  for (const auto& x : read_stress_series(h5::File::open_read(before_file)))
+    if (x.time < t_stop - 1e-9)
+      samples.push_back(x);
+  for (auto x : read_stress_series(h5::File::open_read(after_file))) {
+    x.time += t_stop;
+    samples.push_back(x);
+  }
+  return samples;
+}
+
+StopMetrics stop_metrics(const std::vector<StressSample>& samples, double t_stop, double t_end) {
+  auto mean_over = [&](double a, double b, auto value) {
+    double s = 0.0;
+    int n = 0;
+    for (const auto& x : samples)
+      if (x.time >= a && x.time < b)
+        s += value(x), ++n;
+    return s / n;
+  };
+  auto sxz = [](const StressSample& x) { return 0.5 * (x.total()(0, 2) + x.total()(2, 0)); };
+  // The fast drop at the stop (the paper: "within about 0.2 time units") is measured from the
+  // stress just before the stop, the mean over its last 0.1 time units; the steady state
+  // fluctuates by 30% over a few time units, so the mean of the whole last fifth would mix
+  // the drop with where the fluctuation happened to be (reported too, as *_window).
+  const double before_a = 0.8 * t_stop, just_before = t_stop - 0.1;
+  const double before = mean_over(just_before, t_stop, sxz);
+  const double after = mean_over(t_stop + 0.5, t_end + 1e-9, sxz);
+  StopMetrics m{};
+  m.shear_drop = 1.0 - after / before;
+  m.shear_drop_window = 1.0 - after / mean_over(before_a, t_stop, sxz);
+  m.normal_drop = m.normal_drop_window = 0.0;
+  for (int i = 0; i < 3; ++i) {
+    auto sii = [i](const StressSample& x) { return x.total()(i, i); };
+    const double a = mean_over(t_stop + 0.5, t_end + 1e-9, sii);
+    m.normal_drop = std::max(m.normal_drop, 1.0 - a / mean_over(just_before, t_stop, sii));
+    m.normal_drop_window =
+        std::max(m.normal_drop_window, 1.0 - a / mean_over(before_a, t_stop, sii));
+  }
+  // The drop time: first sample after the stop within 10% of the drop from the plateau.
+  m.drop_time = t_end - t_stop;
+  for (const auto& x : samples)
+    if (x.time >= t_stop && std::abs(sxz(x) - after) <= 0.1 * std::abs(before - after)) {
+      m.drop_time = x.time - t_stop;
+      break;
+    }
+  const double window_mean = mean_over(before_a, t_stop, sxz);
+  double var = 0.0;
+  int n = 0;
+  for (const auto& x : samples)
+    if (x.time >= before_a && x.time < t_stop)
+      var += (sxz(x) - window_mean) * (sxz(x) - window_mean), ++n;
+  const double fluctuation = std::sqrt(var / n);
+  m.plateau_change = std::abs(mean_over(t_end - 1.0, t_end + 1e-9, sxz) -
+                              mean_over(t_stop + 0.5, t_stop + 1.5, sxz)) /
+                     fluctuation;
+  return m;
+}
+
+std::vector<OscillationPlan> oscillation_plans() {
+  return {{1e-4, 20}, {1e-3, 20}, {3e-3, 20}, {1e-2, 20}, {1e-1, 10}};
+}
+
+std::string period_tag(double period) {
+  std::ostringstream o;
+  o << period;
+  return o.str();
+}
+
+SharedRun oscillation_run(const CaseContext& ctx, const Preshear& pre, const OscillationPlan& p) {
+  const std::string tag = period_tag(p.period);
+  std::ostringstream seg;
+  seg << "oscillate(amplitude=" << oscillation_amplitude << ", period=" << p.period
+      << ", cycles=" << p.cycles << ")";
+  const auto prm = ctx.work_dir / ("osc_" + tag + ".prm");
+  std::ofstream(prm) << branch_prm(state_list(pre), seg.str(), p.period / 50, false);
+  return shared_dem_run(ctx, "oscillation_" + to_string(ctx.tier) + "_T" + tag, prm, pre.replicas);
+}
+
+std::vector<Cycle> lock_in(const std::vector<StressSample>& samples, double t0, double period,
+                           double g0, int cycles) {
+  const double w = 2 * pi / period, gamma0 = g0 / w;
+  std::vector<Cycle> out;
+  for (int c = 1; c < cycles; ++c) {
+    const double a = c * period, b = (c + 1) * period, tm = 0.5 * (a + b);
+    std::vector<std::array<double, 5>> rows;
+    for (const auto& s : samples) {
+      const double t = s.time - t0;
+      if (t >= a - 1e-12 * period && t < b - 1e-9 * period) {
+        const Mat3 x = s.total();
+        rows.push_back(
+            {1.0, (t - tm) / period, std::sin(w * t), std::cos(w * t), 0.5 * (x(0, 2) + x(2, 0))});
+      }
+    }
+    if (rows.size() < 8)
+      continue;
+    Eigen::MatrixXd A(rows.size(), 4);
+    Eigen::VectorXd y(rows.size());
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      for (int k = 0; k < 4; ++k)
+        A(Eigen::Index(i), k) = rows[i][std::size_t(k)];
+      y(Eigen::Index(i)) = rows[i][4];
+    }
+    const Eigen::VectorXd p = A.colPivHouseholderQr().solve(y);
+    Cycle q;
+    q.g_storage = -p(3) / gamma0;
+    q.g_loss = p(2) / gamma0;
+    q.lag = std::atan2(p(2), -p(3));
+    q.dissipated = pi * gamma0 * p(2);
+    q.background = p(0);
+    q.slope = p(1) / period;
+    q.peak = y.maxCoeff();
+    out.push_back(q);
+  }
+  return out;
+}
+
+Measurement mean_of(const std::vector<Cycle>& cs, double Cycle::*field) {
+  std::vector<double> v;
+  for (const auto& c : cs)
+    v.push_back(c.*field);
+  return replica_mean(v);
+}
+
+KickPlan kick_plan(Tier tier) {
+  // The kicks (paper Sec. IV's environmental perturbations): an impulse of amplitude x m on one
+  // random particle and the opposite on another, kick_rate per particle per unit time, from
+  // t_b = 0.5 after the stop (after the fast drop of case 07, about 0.06 time units).
+  return {0.3, 1.0, 0.5, tier == Tier::quick ? 10.0 : 100.0};
+}
+
+SlowRuns slow_relaxation_runs(const CaseContext& ctx, const Preshear& pre) {
+  const KickPlan k = kick_plan(ctx.tier);
+  std::ostringstream kicked, still;
+  kicked << "stop(duration=" << k.t_b << "); perturb(amplitude=" << k.amplitude
+         << ", kick_rate=" << k.kick_rate << ", duration=" << k.duration - k.t_b << ")";
+  still << "stop(duration=" << k.duration << ")";
+  const std::string four = state_list(pre) + "," + state_list(pre);
+  std::ofstream(ctx.work_dir / "kicked.prm") << branch_prm(four, kicked.str(), 0.01, false);
+  std::ofstream(ctx.work_dir / "still.prm")
+      << branch_prm(state_list(pre), still.str(), 0.01, false);
+  SlowRuns r;
+  r.kicked = shared_dem_run(ctx, "kicked_" + to_string(ctx.tier), ctx.work_dir / "kicked.prm",
+                            2 * pre.replicas);
+  r.still =
+      shared_dem_run(ctx, "still_" + to_string(ctx.tier), ctx.work_dir / "still.prm", pre.replicas);
+  return r;
+}
+
+std::string calibrated_law(const CaseContext& ctx, const std::vector<std::string>& extra) {
+  // The DEM inputs two at a time (the machine's two cores), as case 06 runs them.
+  auto steady = std::async(std::launch::async, [&] { return steady_ensemble(ctx, true, false); });
+  const std::vector<double> rates = relaxation_rates(ctx.tier);
+  std::vector<std::string> files(rates.size());
+  for (std::size_t i = 0; i < rates.size(); ++i)
+    files[i] = relaxation_rate_run(ctx, rates[i]).file;
+  std::vector<std::string> args = {"fit", steady.get().linear};
+  args.insert(args.end(), files.begin(), files.end());
+  const std::string law_file = (ctx.work_dir / "law.prm").string();
+  args.insert(args.end(), {"-o", law_file});
+  args.insert(args.end(), extra.begin(), extra.end());
+  run_enduring(args, 1, (ctx.work_dir / "fit.log").string());
+  return law_file;
+}
+
+double power_law_exponent(const std::string& replica_file, double t_b, double t_end) {
+  const h5::File f = h5::File::open_read(replica_file);
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  int n = 0;
+  for (const auto& q : read_stress_series(f))
+    if (q.time >= t_b - 1e-9 && q.time <= t_end + 1e-9) {
+      const Mat3 m = q.total();
+      const double x = std::log(q.time / t_b), y = std::log(0.5 * (m(0, 2) + m(2, 0)));
+      sx += x, sy += y, sxx += x * x, sxy += x * y, ++n;
+    }
+  return -(n * sxy - sx * sy) / (n * sxx - sx * sx);
+}
+
+} // namespace enduring::validation

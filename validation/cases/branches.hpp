@@ -1,0 +1,97 @@
+// DEM runs and analyses shared between cases: case 06's runs at several shear rates (case 09
+// calibrates the law on them), case 07's stop branch and case 08's oscillation branches (case 09
+// predicts them with the law), case 10's kicked and unkicked stops (case 11 takes c_l from
+// them). Each is a shared run of support.hpp (cached by its input text, the program, the tier and
+// the ranks; locked), so whichever case asks first runs it and the others reuse it.
+#pragma once
+
+#include "common/stress.hpp"
+#include "validation/cases/preshear.hpp"
+#include "validation/cases/support.hpp"
+
+#include <string>
+#include <vector>
+
+namespace enduring::validation {
+
+// ---- case 06 -------------------------------------------------------------------------------
+/// The shear rates of case 06 in a tier.
+std::vector<double> relaxation_rates(Tier tier);
+/// Case 06's steady run at `rate` (input: validation/cases/06_relaxation_time/TIER.prm plus the
+/// schedule and statistics window the rate needs). `window_start` and `window_end` receive the
+/// statistics window (time).
+SharedRun relaxation_rate_run(const CaseContext& ctx, double rate, double* window_start = nullptr,
+                              double* window_end = nullptr);
+
+// ---- case 07 -------------------------------------------------------------------------------
+/// How long case 07's branch stays stopped in a tier.
+double stop_duration(Tier tier);
+/// Case 07's branch: the shared pre-shear's replicas stopped for stop_duration(tier).
+SharedRun shear_stop_run(const CaseContext& ctx, const Preshear& pre);
+
+/// The pre-shear replica's stress series up to t_stop, then the branch's shifted by t_stop.
+std::vector<StressSample> joined_series(const std::string& before_file,
+                                        const std::string& after_file, double t_stop);
+/// Case 07's measures of one stopped history (README.md of case 07): the drops of sigma_xz and
+/// of the normal stresses from just before the stop (the last 0.1 time units) to the plateau
+/// (from 0.5 after the stop), also against the whole last fifth of the pre-shear (*_window);
+/// when sigma_xz comes within 10% of the drop; and the plateau's change over the steady-state
+/// fluctuation (infinite for a history without fluctuations).
+struct StopMetrics {
+  double shear_drop, normal_drop, drop_time, plateau_change, shear_drop_window, normal_drop_window;
+};
+StopMetrics stop_metrics(const std::vector<StressSample>& samples, double t_stop, double t_end);
+
+// ---- case 08 -------------------------------------------------------------------------------
+/// The rate amplitude of case 08 (the paper's 0.1).
+constexpr double oscillation_amplitude = 0.1;
+struct OscillationPlan {
+  double period;
+  int cycles;
+};
+/// The periods of case 08 (1e-4 ... 1e-1) and their cycle counts.
+std::vector<OscillationPlan> oscillation_plans();
+/// Case 08's branch at one period: gamma_dot = 0.1 sin(2 pi t / T) from the pre-shear's end.
+SharedRun oscillation_run(const CaseContext& ctx, const Preshear& pre, const OscillationPlan& p);
+/// "0.001" for 1e-3: the period's tag in file and value names.
+std::string period_tag(double period);
+
+/// Per-cycle lock-in of sigma_xz against the strain: over one whole cycle fit
+/// sigma = c0 + c1 (t - t_mid) + a sin(w t) + b cos(w t). With gamma_dot = g0 sin(w t) the
+/// oscillating strain is -gamma_0 cos(w t), gamma_0 = g0 / w: G' gamma_0 = -b (in phase with
+/// the strain), G'' gamma_0 = a (in phase with the rate), delta = atan2(a, -b), and the energy
+/// dissipated per unit volume and cycle is pi gamma_0 a (the area of the loop).
+struct Cycle {
+  double g_storage, g_loss, lag, dissipated, background, slope, peak;
+};
+/// Cycles 1 ... cycles-1 (the first is the switch from steady shear) of a stress series whose
+/// oscillation starts at time t0.
+std::vector<Cycle> lock_in(const std::vector<StressSample>& samples, double t0, double period,
+                           double g0, int cycles);
+/// Mean and standard error of one field over cycles.
+Measurement mean_of(const std::vector<Cycle>& cs, double Cycle::*field);
+
+// ---- case 10 -------------------------------------------------------------------------------
+/// Case 10's perturbation: kick amplitude, kick rate, the time after the stop when the kicks
+/// start (t_b) and the stopped duration.
+struct KickPlan {
+  double amplitude, kick_rate, t_b, duration;
+};
+KickPlan kick_plan(Tier tier);
+/// Case 10's runs: four kicked replicas (each pre-shear state twice, own kicks) and the
+/// unkicked control (one per state).
+struct SlowRuns {
+  SharedRun kicked, still;
+};
+SlowRuns slow_relaxation_runs(const CaseContext& ctx, const Preshear& pre);
+/// The power-law exponent c_l of Eq. 28 of one replica's sigma_xz over [t_b, t_end]:
+/// ln sigma = A - c_l ln(t / t_b).
+double power_law_exponent(const std::string& replica_file, double t_b, double t_end);
+
+// ---- the calibrated law (cases 09 and 11) ---------------------------------------------------
+/// `enduring fit` on case 02's linear ensemble (gamma_dot = 0.1) and case 06's runs at every
+/// shear rate, plus `extra` options; writes WORK/law.prm and the fit report WORK/fit.log and
+/// returns the law.prm path. Runs the DEM inputs first if no other case has.
+std::string calibrated_law(const CaseContext& ctx, const std::vector<std::string>& extra = {});
+
+} // namespace enduring::validation
