@@ -3,6 +3,7 @@ add_library(enduring_dem
   config.cpp
   contact_table.cpp
   neighbour.cpp
+  pair_kernel.cpp
   prepare.cpp
   simulation.cpp
   system.cpp

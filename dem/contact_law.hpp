@@ -58,6 +58,12 @@ public:
     return forbid_tension_ && t < 0.0 ? 0.0 : t;
   }
 
+  double kn() const { return kn_; }
+  /// R_e with its sign (Config's dashpot_sign).
+  double damping() const { return damping_; }
+  bool hertz() const { return hertz_; }
+  bool forbids_tension() const { return forbid_tension_; }
+
 private:
   double kn_, damping_;
   bool hertz_, forbid_tension_;

@@ -7,30 +7,36 @@
 
 namespace enduring::dem {
 
-namespace {
+namespace {} // namespace
+
+std::size_t ContactTable::Pool::push() {
+  if (size == blocks.size() * block) {
+    owned.emplace_back(new StoredContact[block]);
+    blocks.push_back(owned.back().get());
+  }
+  return size++;
+}
 
 /// A free slot of the pool (the last freed first), or a new one at its end.
-std::int32_t take_slot(std::vector<StoredContact>& pool, std::vector<Vec3>& forces,
-                       std::vector<std::int32_t>& free, bool keep_forces) {
+std::int32_t ContactTable::take_slot(unsigned t) {
+  std::vector<std::int32_t>& free = free_[t];
   if (!free.empty()) {
     const std::int32_t slot = free.back();
     free.pop_back();
     return slot;
   }
-  pool.emplace_back();
-  if (keep_forces)
-    forces.emplace_back(Vec3::Zero());
-  return std::int32_t(pool.size() - 1);
+  const std::size_t slot = pools_[t].push();
+  if (keep_forces_)
+    forces_[t].emplace_back(Vec3::Zero());
+  return std::int32_t(slot);
 }
 
-} // namespace
-
 StoredContact& ContactTable::open(unsigned t, std::size_t k) {
-  const std::int32_t slot = take_slot(pools_[t], forces_[t], free_[t], keep_forces_);
+  const std::int32_t slot = take_slot(t);
   slots_[k] = slot;
   if (keep_forces_)
     forces_[t][std::size_t(slot)] = Vec3::Zero();
-  return pools_[t][std::size_t(slot)] = StoredContact{};
+  return pools_[t].at(std::size_t(slot)) = StoredContact{};
 }
 
 void ContactTable::close(unsigned t, std::size_t k) {
@@ -52,7 +58,8 @@ void ContactTable::replace(std::vector<Index>& offsets, std::vector<Index>& part
     ranges[t] = i;
   }
   if (pools_.size() != threads) {
-    pools_.assign(threads, {});
+    pools_.clear();
+    pools_.resize(threads);
     forces_.assign(threads, {});
     free_.assign(threads, {});
   }
@@ -80,8 +87,8 @@ void ContactTable::replace(std::vector<Index>& offsets, std::vector<Index>& part
             if (t_old == t) {
               spare_slots_[k] = slot;
             } else { // the pair changes thread: move its history to the new pool
-              const std::int32_t moved = take_slot(pools_[t], forces_[t], free_[t], keep_forces_);
-              pools_[t][std::size_t(moved)] = pools_[t_old][std::size_t(slot)];
+              const std::int32_t moved = take_slot(t);
+              pools_[t].at(std::size_t(moved)) = pools_[t_old].at(std::size_t(slot));
               if (keep_forces_)
                 forces_[t][std::size_t(moved)] = forces_[t_old][std::size_t(slot)];
               free_[t_old].push_back(slot);
@@ -109,7 +116,7 @@ unsigned ContactTable::owner(std::size_t i) const {
 std::size_t ContactTable::active() const {
   std::size_t n = 0;
   for (unsigned t = 0; t < threads(); ++t)
-    n += pools_[t].size() - free_[t].size();
+    n += pools_[t].size - free_[t].size();
   return n;
 }
 
@@ -130,7 +137,7 @@ const StoredContact* ContactTable::find(std::size_t i, std::size_t j) const {
   const std::ptrdiff_t k = pair_index(i, j);
   if (k < 0 || slots_[std::size_t(k)] < 0)
     return nullptr;
-  return &pools_[owner(std::min(i, j))][std::size_t(slots_[std::size_t(k)])];
+  return &pools_[owner(std::min(i, j))].at(std::size_t(slots_[std::size_t(k)]));
 }
 
 const Vec3* ContactTable::find_force(std::size_t i, std::size_t j) const {

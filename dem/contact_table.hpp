@@ -16,6 +16,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 namespace enduring::dem {
@@ -32,14 +33,26 @@ struct ContactState {
   Vec3 branch = Vec3::Zero(); ///< x_j - x_i at the last evaluation (the state a break reports)
 };
 
-/// What the engine keeps of a contact (64 bytes): the rest of ContactState follows from it and
-/// the contact law (the normal spring force from the overlap of the branch, the tangential
-/// force K_t s, or K_t s + eta_t v_t with the dashpot, whose force is then kept in `ft`).
-struct StoredContact {
-  double birth_time = 0.0;
+/// What the engine keeps of a contact (64 bytes, one cache line): the rest of ContactState
+/// follows from it and the contact law (the normal spring force from the overlap of the branch,
+/// the tangential force K_t s, or K_t s + eta_t v_t with the dashpot, whose force is then kept
+/// in `ft`). The order (spring, fn_dashpot | branch, birth_time) is the one the vectorised
+/// kernel (pair_kernel.cpp) reads and writes as two groups of four doubles.
+struct alignas(64) StoredContact {
   Vec3 spring = Vec3::Zero();
-  Vec3 branch = Vec3::Zero();
   double fn_dashpot = 0.0;
+  Vec3 branch = Vec3::Zero();
+  double birth_time = 0.0;
+};
+static_assert(sizeof(StoredContact) == 64, "StoredContact: one cache line");
+
+/// A thread's contact pool as the pair loop reads it: blocks of 2^shift contacts.
+struct PoolView {
+  StoredContact* const* blocks;
+  unsigned shift;
+  StoredContact& at(std::size_t slot) const {
+    return blocks[slot >> shift][slot & ((std::size_t(1) << shift) - 1)];
+  }
 };
 
 class ContactTable {
@@ -57,9 +70,21 @@ public:
   std::size_t first(unsigned t) const { return ranges_[t]; }
 
   bool in_contact(std::size_t k) const { return slots_[k] >= 0; }
+  /// Pair k's slot in its thread's pool, or -1 if the pair is not in contact.
+  std::int32_t slot(std::size_t k) const { return slots_[k]; }
+  const std::int32_t* slots() const { return slots_.data(); }
+  const Index* offsets_data() const { return offsets_.data(); }
+  /// The contact in slot `slot` of thread t's pool (its address never changes while it
+  /// lives: the pool grows by blocks, without moving what it holds).
+  StoredContact& at(unsigned t, std::size_t slot) { return pools_[t].at(slot); }
+  const StoredContact& at(unsigned t, std::size_t slot) const { return pools_[t].at(slot); }
+  /// Thread t's pool as the kernel reads it (valid until the next open()).
+  PoolView pool_view(unsigned t) const { return {pools_[t].blocks.data(), Pool::shift}; }
+  /// Thread t's tangential forces, by slot (only if forces are kept).
+  Vec3* force_pool(unsigned t) { return forces_[t].data(); }
   /// The contact of pair k (owned by thread t), or nullptr if the pair is not in contact.
   StoredContact* contact(unsigned t, std::size_t k) {
-    return slots_[k] < 0 ? nullptr : &pools_[t][std::size_t(slots_[k])];
+    return slots_[k] < 0 ? nullptr : &pools_[t].at(std::size_t(slots_[k]));
   }
   /// Its tangential force (kept only with a tangential dashpot, see keep_forces).
   Vec3& force(unsigned t, std::size_t k) { return forces_[t][std::size_t(slots_[k])]; }
@@ -101,19 +126,31 @@ public:
         for (Index k = offsets_[i]; k < offsets_[i + 1]; ++k)
           if (slots_[k] >= 0) {
             const std::size_t slot = std::size_t(slots_[k]);
-            f(i, std::size_t(partners_[k]), pools_[t][slot],
+            f(i, std::size_t(partners_[k]), pools_[t].at(slot),
               keep_forces_ ? &forces_[t][slot] : nullptr);
           }
   }
 
 private:
+  /// A free slot of thread t's pool (the last freed first), or a new one at its end.
+  std::int32_t take_slot(unsigned t);
   /// Pair k's (i, j) position in the pair list, or -1.
   std::ptrdiff_t pair_index(std::size_t i, std::size_t j) const;
 
   std::vector<Index> offsets_, partners_;
   std::vector<std::int32_t> slots_, spare_slots_; ///< per pair: index into its pool, or -1
   std::vector<std::size_t> ranges_;
-  std::vector<std::vector<StoredContact>> pools_;
+  /// Contact histories in blocks of `block` (no reallocation: a growing pool needs no second
+  /// copy of itself, so the peak memory stays at the contacts held plus one block).
+  struct Pool {
+    static constexpr std::size_t shift = 10, block = std::size_t(1) << shift;
+    std::vector<std::unique_ptr<StoredContact[]>> owned;
+    std::vector<StoredContact*> blocks; ///< owned[b].get()
+    std::size_t size = 0;               ///< slots in use or free
+    StoredContact& at(std::size_t slot) const { return blocks[slot >> shift][slot & (block - 1)]; }
+    std::size_t push(); ///< a new slot at the end
+  };
+  std::vector<Pool> pools_;
   std::vector<std::vector<Vec3>> forces_;       ///< per pool slot, if kept
   std::vector<std::vector<std::int32_t>> free_; ///< per thread: free pool slots (LIFO)
   bool keep_forces_ = false;

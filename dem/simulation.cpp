@@ -19,6 +19,7 @@
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
+#include <type_traits>
 
 namespace enduring::dem {
 
@@ -83,10 +84,7 @@ Simulation::Simulation(Config config, const Checkpoint& c)
   allocate_buffers();
   std::vector<ContactTable::Index> offsets = c.offsets, partners = c.partners;
   table_.replace(offsets, partners, config_.threads);
-  for (std::size_t i = 0; i < system_.size(); ++i) {
-    hot_[i].radius = system_.radius[i];
-    hot_[i].inv_radius = 1.0 / system_.radius[i];
-  }
+  set_particle_constants();
   for (std::size_t k = 0; k < c.contacts.size(); ++k) {
     const std::size_t i = c.contact_i[k], j = c.contact_j[k];
     const ContactTable::Index* first = c.partners.data() + c.offsets[i];
@@ -105,8 +103,10 @@ Simulation::Simulation(Config config, const Checkpoint& c)
     if (table_.keeps_forces())
       table_.force(t, pair) = st.ft;
   }
-  forces_[0] = c.force;
-  torques_[0] = c.torque;
+  for (std::size_t i = 0; i < system_.size(); ++i) {
+    acc_[0][i].f = c.force[i];
+    acc_[0][i].t = c.torque[i];
+  }
   peculiar_displacement_ = c.peculiar_displacement; // kick_drift() recomputes max_peculiar_
   search_.restore(c.neighbours);
   size_touch_buffers();
@@ -129,8 +129,12 @@ Simulation::Checkpoint Simulation::checkpoint() const {
         c.contact_j.push_back(ContactTable::Index(j));
         c.contacts.push_back(full_state(i, j, st, ft));
       });
-  c.force = forces_[0];
-  c.torque = torques_[0];
+  c.force.resize(system_.size());
+  c.torque.resize(system_.size());
+  for (std::size_t i = 0; i < system_.size(); ++i) {
+    c.force[i] = acc_[0][i].f;
+    c.torque[i] = acc_[0][i].t;
+  }
   c.peculiar_displacement = peculiar_displacement_;
   c.neighbours = search_.state();
   c.last = contact_sums();
@@ -150,8 +154,10 @@ void Simulation::allocate_buffers() {
   table_.keep_forces(config_.contact.tangential_damping != 0.0);
   const std::size_t n = system_.size();
   hot_.resize(n);
-  forces_.assign(config_.threads, std::vector<Vec3>(n, Vec3::Zero()));
-  torques_ = forces_;
+  kernel::Acc zero;
+  zero.f = zero.t = Vec3::Zero();
+  zero.pad0 = zero.pad1 = 0.0;
+  acc_.assign(config_.threads, std::vector<kernel::Acc>(n, zero));
   tallies_.resize(config_.threads);
   partial_.resize(config_.threads);
   events_.resize(config_.threads);
@@ -254,54 +260,75 @@ void Simulation::kick_drift() {
   const double baro_den = 1.0 / (1.0 + h * ez), baro_num = 1.0 - h * ez;
   const std::size_t n = system_.size();
   const unsigned nt = config_.threads;
-  pool_->run([&](unsigned t) {
+  // The particle loop, with the barostat's terms compiled in or out.
+  auto pass = [&](auto barostat, unsigned t) {
+    constexpr bool Baro = decltype(barostat)::value;
     double work = 0.0, work_z = 0.0, max2 = 0.0;
-    Vec3* f = forces_[0].data();
-    Vec3* tq = torques_[0].data();
-    const Box& box = system_.box;
-    for (std::size_t i = ThreadPool::begin(n, t, nt); i < ThreadPool::begin(n, t + 1, nt); ++i) {
-      Vec3& u = system_.velocity[i];
-      Vec3& w = system_.spin[i];
-      const double hm = h / system_.mass[i], hi = h / system_.inertia[i];
+    kernel::Acc* acc = acc_[0].data();
+    kernel::Hot* hot = hot_.data();
+    Vec3* velocity = system_.velocity.data();
+    Vec3* spin = system_.spin.data();
+    Vec3* position = system_.position.data();
+    Vec3* displacement = peculiar_displacement_.data();
+    const double* mass = system_.mass.data();
+    // Locals (not references into the closure or the box), so that the stores cannot force
+    // reloads.
+    const Box box = system_.box;
+    const double h_ = h, dt_ = dt, rate0_ = rate0, rate1_ = rate1, dg_ = dg, ez_ = ez,
+                 lambda_ = lambda, num_ = baro_num, den_ = baro_den;
+    const std::size_t end = ThreadPool::begin(n, t + 1, nt);
+    for (std::size_t i = ThreadPool::begin(n, t, nt); i < end; ++i) {
+      kernel::Hot& e = hot[i];
+      Vec3 u = velocity[i];
+      Vec3 w = spin[i];
+      const double hm = h_ * e.inv_mass, hi = h_ * e.inv_inertia;
       const Vec3 old = u;
-      u += hm * f[i];
-      if (baro) { // SLLOD: -eps_dot_z u_z e_z, with the kick's mean u_z (implicit, exact work)
-        u.z() = (old.z() * baro_num + hm * f[i].z()) * baro_den;
+      const Vec3 fi = acc[i].f, ti = acc[i].t;
+      u += hm * fi;
+      if constexpr (Baro) { // SLLOD: -eps_dot_z u_z e_z, the kick's mean u_z (implicit, exact work)
+        u.z() = (old.z() * num_ + hm * fi.z()) * den_;
         const double uzm = 0.5 * (old.z() + u.z());
-        work_z -= system_.mass[i] * uzm * uzm * ez * h;
+        work_z -= mass[i] * uzm * uzm * ez_ * h_;
       }
       const double uz = 0.5 * (old.z() + u.z());
-      u.x() -= h * rate0 * uz; // SLLOD: -gamma_dot u_z e_x
-      work -= system_.mass[i] * 0.5 * (old.x() + u.x()) * rate0 * uz * h;
-      w += hi * tq[i];
+      u.x() -= h_ * rate0_ * uz; // SLLOD: -gamma_dot u_z e_x
+      work -= mass[i] * 0.5 * (old.x() + u.x()) * rate0_ * uz * h_;
+      w += hi * ti;
 
-      Vec3& x = system_.position[i];
-      const Vec3 d = u * dt;
+      Vec3 x = position[i];
+      const Vec3 d = u * dt_;
       const double z_mid = x.z() + 0.5 * d.z();
       x += d;
-      x.x() += z_mid * dg; // streaming velocity gamma_dot z e_x over the step
-      if (baro)
-        x.z() *= lambda; // streaming velocity eps_dot_z z e_z (about the box centre)
+      x.x() += z_mid * dg_; // streaming velocity gamma_dot z e_x over the step
+      if constexpr (Baro)
+        x.z() *= lambda_; // streaming velocity eps_dot_z z e_z (about the box centre)
       wrap_near(box, x);
-      Vec3& p = peculiar_displacement_[i];
-      p += d;
-      max2 = std::max(max2, p.squaredNorm());
+      const Vec3 pd = displacement[i] + d;
+      max2 = std::max(max2, pd.squaredNorm());
+      velocity[i] = u;
+      spin[i] = w;
+      position[i] = x;
+      displacement[i] = pd;
 
-      Hot& e = hot_[i];
-      e.x = x;
       e.u = u;
       e.w = w;
-      e.up = u + hm * f[i];
-      if (baro)
-        e.up.z() -= h * ez * e.up.z();
-      e.up.x() -= h * rate1 * e.up.z();
-      e.wp = w + hi * tq[i];
-      f[i] = Vec3::Zero();
-      tq[i] = Vec3::Zero();
+      e.up = u + hm * fi;
+      if constexpr (Baro)
+        e.up.z() -= h_ * ez_ * e.up.z();
+      e.up.x() -= h_ * rate1_ * e.up.z();
+      e.wp = w + hi * ti;
+      acc[i].f = Vec3::Zero();
+      acc[i].t = Vec3::Zero();
     }
     partial_[t].work = work;
     partial_[t].work_z = work_z;
     partial_[t].max2 = max2;
+  };
+  pool_->run([&](unsigned t) {
+    if (baro)
+      pass(std::true_type{}, t);
+    else
+      pass(std::false_type{}, t);
   });
   double max2 = 0.0;
   for (unsigned t = 0; t < nt; ++t) {
@@ -317,37 +344,51 @@ void Simulation::kick_drift() {
 void Simulation::kick() {
   const double h = 0.5 * config_.dt;
   const double rate = shear_rate();
-  std::vector<Vec3>& f = forces_[0];
-  std::vector<Vec3>& tq = torques_[0];
+  kernel::Acc* acc = acc_[0].data();
   const std::size_t n = system_.size();
   const unsigned nt = config_.threads;
   const double ez = strain_rate_z_;
   const bool baro = config_.barostat.enabled;
   const double baro_den = 1.0 / (1.0 + h * ez), baro_num = 1.0 - h * ez;
-  pool_->run([&](unsigned t) {
+  auto pass = [&](auto barostat, unsigned t) {
+    constexpr bool Baro = decltype(barostat)::value;
     double work = 0.0, work_z = 0.0;
-    for (std::size_t i = ThreadPool::begin(n, t, nt); i < ThreadPool::begin(n, t + 1, nt); ++i) {
+    const kernel::Hot* hot = hot_.data();
+    Vec3* velocity = system_.velocity.data();
+    Vec3* spin = system_.spin.data();
+    const double* mass = system_.mass.data();
+    // Locals, so that the stores cannot force reloads.
+    const double h_ = h, rate_ = rate, ez_ = ez, num_ = baro_num, den_ = baro_den;
+    const std::size_t end = ThreadPool::begin(n, t + 1, nt);
+    for (std::size_t i = ThreadPool::begin(n, t, nt); i < end; ++i) {
       for (unsigned s = 1; s < nt && table_.first(s) <= i; ++s) {
-        f[i] += forces_[s][i];
-        tq[i] += torques_[s][i];
-        forces_[s][i] = torques_[s][i] = Vec3::Zero();
+        acc[i].f += acc_[s][i].f;
+        acc[i].t += acc_[s][i].t;
+        acc_[s][i].f = acc_[s][i].t = Vec3::Zero();
       }
-      Vec3& u = system_.velocity[i];
-      const double m = system_.mass[i];
-      const Vec3 old = u;
-      u += (h / m) * f[i];
-      if (baro) {
-        u.z() = (old.z() * baro_num + (h / m) * f[i].z()) * baro_den;
+      const Vec3 fi = acc[i].f;
+      const double hm = h_ * hot[i].inv_mass, m = mass[i];
+      const Vec3 old = velocity[i];
+      Vec3 u = old + hm * fi;
+      if constexpr (Baro) {
+        u.z() = (old.z() * num_ + hm * fi.z()) * den_;
         const double uzm = 0.5 * (old.z() + u.z());
-        work_z -= m * uzm * uzm * ez * h;
+        work_z -= m * uzm * uzm * ez_ * h_;
       }
       const double uz = 0.5 * (old.z() + u.z());
-      u.x() -= h * rate * uz; // SLLOD: -gamma_dot u_z e_x
-      work -= m * 0.5 * (old.x() + u.x()) * rate * uz * h;
-      system_.spin[i] += (h / system_.inertia[i]) * tq[i];
+      u.x() -= h_ * rate_ * uz; // SLLOD: -gamma_dot u_z e_x
+      work -= m * 0.5 * (old.x() + u.x()) * rate_ * uz * h_;
+      velocity[i] = u;
+      spin[i] += (h_ * hot[i].inv_inertia) * acc[i].t;
     }
     partial_[t].work = work;
     partial_[t].work_z = work_z;
+  };
+  pool_->run([&](unsigned t) {
+    if (baro)
+      pass(std::true_type{}, t);
+    else
+      pass(std::false_type{}, t);
   });
   for (unsigned t = 0; t < nt; ++t) {
     ledger_.work_kinetic += partial_[t].work;
@@ -359,15 +400,13 @@ void Simulation::kick() {
 /// half-step and the predicted ones.
 void Simulation::fill_hot() {
   for (std::size_t i = 0; i < system_.size(); ++i) {
-    Hot& e = hot_[i];
-    e.x = system_.position[i];
+    kernel::Hot& e = hot_[i];
     e.u = e.up = system_.velocity[i];
     e.w = e.wp = system_.spin[i];
   }
-  for (unsigned t = 0; t < config_.threads; ++t) {
-    std::fill(forces_[t].begin(), forces_[t].end(), Vec3::Zero());
-    std::fill(torques_[t].begin(), torques_[t].end(), Vec3::Zero());
-  }
+  for (unsigned t = 0; t < config_.threads; ++t)
+    for (kernel::Acc& a : acc_[t])
+      a.f = a.t = Vec3::Zero();
 }
 
 void Simulation::update_neighbours() {
@@ -381,37 +420,58 @@ void Simulation::rebuild_list() {
   std::fill(peculiar_displacement_.begin(), peculiar_displacement_.end(), Vec3::Zero());
   max_peculiar_ = 0.0;
   size_touch_buffers();
+  set_particle_constants();
+}
+
+void Simulation::set_particle_constants() {
   for (std::size_t i = 0; i < system_.size(); ++i) {
-    hot_[i].radius = system_.radius[i];
-    hot_[i].inv_radius = 1.0 / system_.radius[i];
+    kernel::Hot& e = hot_[i];
+    e.radius = system_.radius[i];
+    e.inv_radius = 1.0 / system_.radius[i];
+    e.inv_mass = 1.0 / system_.mass[i];
+    e.inv_inertia = 1.0 / system_.inertia[i];
   }
 }
 
 void Simulation::size_touch_buffers() {
-  std::size_t longest = 0;
+  // A chunk is evaluated once it holds touch_chunk_ contacts; it may overshoot by two groups of
+  // four pairs.
+  for (std::vector<kernel::Touch>& t : touch_)
+    t.resize(touch_chunk_ + 8);
+  pair_first_.resize(table_.pairs());
   for (std::size_t i = 0; i < table_.particles(); ++i)
-    longest = std::max(longest, std::size_t(table_.end(i) - table_.begin(i)));
-  for (std::vector<Touch>& t : touch_)
-    if (t.size() < longest + 1)
-      t.resize(longest + 1);
+    std::fill(pair_first_.begin() + table_.begin(i), pair_first_.begin() + table_.end(i),
+              std::uint32_t(i));
 }
 
 void Simulation::compute_forces(bool accumulate) {
   const double rate = shear_rate();
-  const double stream_rate = config_.streaming_in_relative_velocity ? rate : 0.0;
   const unsigned nt = config_.threads;
-  const bool dashpot = config_.contact.tangential_damping != 0.0;
+  const ContactConfig& cc = config_.contact;
+  const bool dashpot = cc.tangential_damping != 0.0;
+  kernel::Params p;
+  p.rate = config_.streaming_in_relative_velocity ? rate : 0.0;
+  p.rate_z = strain_rate_z_;
+  p.dt = config_.dt;
+  p.half_dt = 0.5 * config_.dt;
+  p.kt_ratio_kn = cc.kt_ratio * cc.kn;
+  p.mu = cc.mu;
+  p.eta = cc.tangential_damping;
+  p.kn = normal_.kn();
+  p.damping = normal_.damping();
+  p.hertz = normal_.hertz();
+  p.forbid_tension = normal_.forbids_tension();
   pool_->run([&](unsigned t) {
 #if ENDURING_DEM_X86
     if (avx2_) {
-      pair_loop_avx2(t, stream_rate, strain_rate_z_, dashpot);
+      pair_loop_avx2(t, p, dashpot);
       return;
     }
 #endif
     if (dashpot)
-      pair_loop<true>(t, stream_rate, strain_rate_z_);
+      pair_loop<true, false>(t, p);
     else
-      pair_loop<false>(t, stream_rate, strain_rate_z_);
+      pair_loop<false, false>(t, p);
   });
   // With several threads the per-thread buffers are summed (in thread order) by the kick that
   // follows; outside a step (construction) here.
@@ -419,9 +479,9 @@ void Simulation::compute_forces(bool accumulate) {
     const std::size_t n = system_.size();
     for (std::size_t i = 0; i < n; ++i)
       for (unsigned s = 1; s < nt && table_.first(s) <= i; ++s) {
-        forces_[0][i] += forces_[s][i];
-        torques_[0][i] += torques_[s][i];
-        forces_[s][i] = torques_[s][i] = Vec3::Zero();
+        acc_[0][i].f += acc_[s][i].f;
+        acc_[0][i].t += acc_[s][i].t;
+        acc_[s][i].f = acc_[s][i].t = Vec3::Zero();
       }
   }
   last_ = tallies_[0];
@@ -442,28 +502,15 @@ void Simulation::compute_forces(bool accumulate) {
   }
 }
 
-namespace {
-
-/// tan(a): the series to a^5 where it equals tan to round-off (|a| < 1e-3: the next term is
-/// 17 a^7 / 315, below 1e-16 a), std::tan beyond.
-inline double tan_small(double a) {
-  if (std::abs(a) < 1e-3) {
-    const double a2 = a * a;
-    return a * (1.0 + a2 * (1.0 / 3.0 + a2 * (2.0 / 15.0)));
-  }
-  return std::tan(a);
-}
-
-} // namespace
-
-// One force evaluation over the pairs of this thread. Per pair: the Lees–Edwards minimum
-// image and the overlap test; per contact: Eq. 8, the tangential spring carried into the new
-// tangent plane (contact_law.hpp, carry_spring), Coulomb slip, forces and torques, the
-// contact's stored state, the tallies. Thread t writes forces only to particles >= first(t).
-template <bool Dashpot>
-ENDURING_DEM_INLINE void Simulation::pair_loop(unsigned thread, double rate, double rate_z) {
-  Vec3* force = forces_[thread].data();
-  Vec3* torque = torques_[thread].data();
+// One force evaluation over the pairs of this thread. Pass 1, per particle i: the Lees–Edwards
+// minimum image and the overlap test of every listed partner j, the touching pairs collected
+// without a branch on the (unpredictable) test; contacts that form are opened and those that
+// break closed here (rare: a well-predicted branch), events in order of (i, j). Pass 2, per
+// chunk of particles: the collected contacts evaluated by the kernel (pair_kernel.hpp; four
+// at a time with Simd). Thread t writes forces only to particles >= first(t).
+template <bool Dashpot, bool Simd>
+ENDURING_DEM_INLINE void Simulation::pair_loop(unsigned thread, const kernel::Params& p) {
+  kernel::Acc* acc = acc_[thread].data();
   const std::size_t first = table_.first(thread), last = table_.first(thread + 1);
   // Buffer 0 was cleared by kick_drift, the others by the last kick (or at construction).
   Tally& y = tallies_[thread];
@@ -472,60 +519,77 @@ ENDURING_DEM_INLINE void Simulation::pair_loop(unsigned thread, double rate, dou
   events.clear();
 
   const Box& box = system_.box;
-  const Hot* hot = hot_.data();
+  const kernel::Hot* hot = hot_.data();
+  const Vec3* position = system_.position.data();
+  const double* radius = system_.radius.data();
   const double now = time();
-  const double dt = config_.dt;
-  const double half_dt = 0.5 * dt;
-  const ContactConfig& cc = config_.contact;
-  const double kt_ratio_kn = cc.kt_ratio * cc.kn, mu = cc.mu, eta = cc.tangential_damping;
-  double moment_xz = 0.0, moment_zz = 0.0, dissipated_normal = 0.0, dissipated_tangential = 0.0,
-         dissipated_sliding = 0.0;
+  const double kt_ratio_kn = p.kt_ratio_kn;
+  kernel::Sums sums;
   std::size_t contacts = 0;
 
-  // Locals, so that the stores into the force arrays cannot force reloads.
+  // Locals, so that the stores into the arrays cannot force reloads.
   const double lx = box.length.x(), ly = box.length.y(), lz = box.length.z();
   const double hx = 0.5 * lx, hy = 0.5 * ly, hz = 0.5 * lz, offset = box.le_offset;
   const ContactTable::Index* partners = table_.partners().data();
-  Touch* touching = touch_[thread].data();
-  for (std::size_t i = first; i < last; ++i) {
-    const Hot a = hot[i];
-    Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
-    // Pass 1 over the partners: minimum image and overlap test, the touching pairs collected
-    // without a branch on the (unpredictable) test; breaks handled here (rare).
-    std::size_t m = 0;
-    const ContactTable::Index k_end = table_.end(i);
-    for (ContactTable::Index k = table_.begin(i); k < k_end; ++k) {
-      const std::size_t j = partners[k];
-      const Hot& b = hot[j];
-      // Box::minimum_image_inside with the box in registers.
-      Vec3 d = b.x - a.x;
-      if (d.z() > hz) {
-        d.z() -= lz;
-        d.x() -= offset;
-      } else if (d.z() < -hz) {
-        d.z() += lz;
-        d.x() += offset;
-      }
-      while (d.x() > hx)
-        d.x() -= lx;
-      while (d.x() < -hx)
-        d.x() += lx;
-      if (d.y() > hy)
-        d.y() -= ly;
-      else if (d.y() < -hy)
-        d.y() += ly;
-      const double rsum = a.radius + b.radius;
-      const double r2 = d.squaredNorm();
-      const bool touch = r2 < rsum * rsum;
-      Touch& e = touching[m];
-      e.d = d;
-      e.r2 = r2;
-      e.k = k;
-      e.j = ContactTable::Index(j);
-      m += touch;
-      if (!touch && table_.in_contact(k)) {
+  const ContactTable::Index* offsets = table_.offsets_data();
+  const std::int32_t* slots = table_.slots(); // reloaded after open/close
+  kernel::Touch* touching = touch_[thread].data();
+  std::size_t m = 0;
+  auto evaluate = [&] {
+    Vec3* force_pool = Dashpot ? table_.force_pool(thread) : nullptr;
+    const PoolView pool = table_.pool_view(thread);
+    std::size_t c = 0;
+#if ENDURING_DEM_X86
+    if constexpr (Simd && !Dashpot)
+      c = kernel::contacts_avx2(p, hot, acc, pool, touching, m, sums);
+#endif
+    for (; c < m; ++c)
+      kernel::contact<Dashpot>(p, hot, acc, pool, force_pool, touching[c], sums);
+    contacts += m;
+    m = 0;
+  };
+  // One pair k of particle i = pair_first_[k] (the scalar path: groups with an event, the
+  // tail, the portable build).
+  const std::uint32_t* pair_first = pair_first_.data();
+  auto one_pair = [&](std::size_t k) {
+    const std::size_t i = pair_first[k], j = partners[k];
+    // Box::minimum_image_inside with the box in registers.
+    Vec3 d = position[j] - position[i];
+    if (d.z() > hz) {
+      d.z() -= lz;
+      d.x() -= offset;
+    } else if (d.z() < -hz) {
+      d.z() += lz;
+      d.x() += offset;
+    }
+    while (d.x() > hx)
+      d.x() -= lx;
+    while (d.x() < -hx)
+      d.x() += lx;
+    if (d.y() > hy)
+      d.y() -= ly;
+    else if (d.y() < -hy)
+      d.y() += ly;
+    const double rsum = radius[i] + radius[j];
+    const double r2 = d.squaredNorm();
+    const bool touch = r2 < rsum * rsum;
+    const std::int32_t slot = slots[k];
+    kernel::Touch& e = touching[m];
+    e.d = d;
+    e.r2 = r2;
+    e.i = std::uint32_t(i);
+    e.j = std::uint32_t(j);
+    e.slot = std::uint32_t(slot);
+    if (touch != (slot >= 0)) {
+      if (touch) { // a new contact, born now with a zero spring
+        table_.open(thread, k).birth_time = now;
+        e.slot = std::uint32_t(table_.slot(k));
+        ++y.formed;
+        if (!initial_evaluation_)
+          events.push_back({true, ContactTable::Index(i), ContactTable::Index(j), now, now, {}});
+      } else {
         const StoredContact* st = table_.contact(thread, k);
-        const double inv_rpair = 0.5 * (a.inv_radius + b.inv_radius);
+        const double inv_rpair = 0.5 * (hot[i].inv_radius + hot[j].inv_radius);
         ++y.broken;
         y.dissipated_breakage += 0.5 * kt_ratio_kn * inv_rpair * st->spring.squaredNorm();
         events.push_back({false, ContactTable::Index(i), ContactTable::Index(j), st->birth_time,
@@ -533,118 +597,65 @@ ENDURING_DEM_INLINE void Simulation::pair_loop(unsigned thread, double rate, dou
                           last_sample(i, j, *st, Dashpot ? &table_.force(thread, k) : nullptr)});
         table_.close(thread, k);
       }
+      slots = table_.slots();
     }
-    // Pass 2: the contacts.
-    for (std::size_t c = 0; c < m; ++c) {
-      const Touch& e = touching[c];
-      const std::size_t j = e.j, k = e.k;
-      const Hot& b = hot[j];
-      const Vec3 d = e.d;
-      const double r2 = e.r2;
-      const double rsum = a.radius + b.radius;
-      StoredContact* st = table_.contact(thread, k);
-      const double r = std::sqrt(r2);
-      const Vec3 nrm = d * (1.0 / r);
-      const double overlap = rsum - r;
-      const double inv_rpair = 0.5 * (a.inv_radius + b.inv_radius);
-      const double arm_i = a.radius - 0.5 * overlap;
-      const double arm_j = b.radius - 0.5 * overlap;
-      // Lab-frame relative velocity of the contact points, b = j relative to a = i: at the
-      // half step (displacements, consistent with the drift) and predicted for now (dashpots).
-      const Vec3 arms = arm_i * a.w + arm_j * b.w;
-      Vec3 v_half = b.u - a.u - arms.cross(nrm);
-      v_half.x() += rate * d.z();
-      v_half.z() += rate_z * d.z(); // barostat streaming (0 at constant volume)
-      Vec3 v = b.up - a.up - (arm_i * a.wp + arm_j * b.wp).cross(nrm);
-      v.x() += rate * d.z();
-      v.z() += rate_z * d.z();
-      const double vr = v.dot(nrm);
-      const Vec3 ds = (v_half - v_half.dot(nrm) * nrm) * dt;
-      const double kt = kt_ratio_kn * inv_rpair;
-
-      // Eq. 8, linear or Hertz, dashpot, optional clipping of tension.
-      const NormalForce fn = normal_.with_inverse_radius(overlap, vr, inv_rpair);
-
-      // The stored spring carried into the current tangent plane with its length kept, turned
-      // by the pair's spin about the normal (contact_law.hpp, carry_spring).
-      Vec3 s_old = Vec3::Zero(), f_old = Vec3::Zero();
-      if (st) {
-        const double tw = tan_small(half_dt * (a.w + b.w).dot(nrm));
-        s_old = carry_spring_tan(st->spring, nrm, tw);
-        f_old = Dashpot ? carry_spring_tan(table_.force(thread, k), nrm, tw) : Vec3(kt * s_old);
-      } else {
-        st = &table_.open(thread, k);
-        st->birth_time = now;
-        ++y.formed;
-        if (!initial_evaluation_)
-          events.push_back({true, ContactTable::Index(i), ContactTable::Index(j), now, now, {}});
-      }
-      // Tangential spring with Coulomb slip (TangentialLaw, inlined).
-      Vec3 spring = s_old + ds;
-      Vec3 ft = kt * spring;
-      Vec3 vt = Vec3::Zero();
-      if (Dashpot) {
-        vt = v - vr * nrm;
-        ft += eta * vt;
-      }
-      // Coulomb slip: scale the force to mu |F_n| and reset the spring so that it (with the
-      // dashpot) gives the capped force.
-      const double limit = mu * std::abs(fn.total);
-      const double f2 = ft.squaredNorm();
-      const double e_old = 0.5 * kt * s_old.squaredNorm();
-      if (f2 > limit * limit) {
-        ft *= limit / std::sqrt(f2);
-        spring = Dashpot ? Vec3((ft - eta * vt) * (1.0 / kt)) : Vec3(ft * (1.0 / kt));
-        dissipated_sliding +=
-            0.5 * (f_old + ft).dot(ds) - (0.5 * kt * spring.squaredNorm() - e_old);
-      } else {
-        // Work of the force over ds (trapezoidal) minus the stored change: zero up to
-        // round-off for a sticking spring without dashpot.
-        dissipated_tangential +=
-            0.5 * (f_old + ft).dot(ds) - (0.5 * kt * spring.squaredNorm() - e_old);
-      }
-      const Vec3 f = -fn.total * nrm + ft; // on i from j
-
-      fi += f;
-      force[j] -= f;
-      const Vec3 nf = nrm.cross(f);
-      ti += arm_i * nf;
-      torque[j] += arm_j * nf;
-
-      st->spring = spring;
-      st->fn_dashpot = fn.dashpot;
-      st->branch = d;
-      if (Dashpot)
-        table_.force(thread, k) = ft;
-
-      moment_xz += f.x() * d.z();
-      moment_zz += f.z() * d.z();
-      ++contacts;
-      // Normal power not stored in the spring: (F_spring - F_used) v_r (= R_e v_r^2 unclipped).
-      dissipated_normal += (fn.spring - fn.total) * vr * dt;
-    }
-    force[i] += fi;
-    torque[i] += ti;
+    m += touch;
+  };
+#if ENDURING_DEM_X86
+  kernel::PairScan scan_data;
+  if constexpr (Simd) {
+    scan_data.position = system_.position.data()->data();
+    scan_data.radius = radius;
+    scan_data.first = pair_first;
+    scan_data.second = partners;
+    scan_data.lx = lx;
+    scan_data.ly = ly;
+    scan_data.lz = lz;
+    scan_data.offset = offset;
   }
-  y.moment(0, 2) = moment_xz;
-  y.moment(2, 2) = moment_zz;
+#endif
+  const std::size_t k_end = offsets[last];
+  for (std::size_t k = offsets[first]; k < k_end;) {
+#if ENDURING_DEM_X86
+    if constexpr (Simd) {
+      scan_data.slots = slots;
+      k = kernel::touches_avx2(scan_data, k, k_end, touching, m, touch_chunk_);
+    }
+#endif
+    // A group with an event, the tail (or everything, portable).
+    for (const std::size_t group_end = std::min<std::size_t>(k + 4, k_end); k < group_end; ++k)
+      one_pair(k);
+    if (m >= touch_chunk_)
+      evaluate();
+  }
+  evaluate();
+  y.moment(0, 2) = sums.moment_xz;
+  y.moment(2, 2) = sums.moment_zz;
   y.contacts = contacts;
-  y.dissipated_normal = dissipated_normal;
-  y.dissipated_tangential = dissipated_tangential;
-  y.dissipated_sliding = dissipated_sliding;
+  y.dissipated_normal = sums.dissipated_normal;
+  y.dissipated_tangential = sums.dissipated_tangential;
+  y.dissipated_sliding = sums.dissipated_sliding;
 }
 
 #if ENDURING_DEM_X86
-// The same loop compiled for AVX2 (3-operand instructions, more registers in use), chosen at
-// run time where the processor has it.
-__attribute__((target("avx2,fma"))) void Simulation::pair_loop_avx2(unsigned thread, double rate,
-                                                                    double rate_z, bool dashpot) {
+// The same loop compiled for AVX2 with the four-lane kernel, chosen at run time where the
+// processor has it (with a tangential dashpot: the portable kernel, compiled for AVX2).
+__attribute__((target("avx2,fma"))) void
+Simulation::pair_loop_avx2(unsigned thread, const kernel::Params& p, bool dashpot) {
   if (dashpot)
-    pair_loop<true>(thread, rate, rate_z);
+    pair_loop<true, false>(thread, p);
   else
-    pair_loop<false>(thread, rate, rate_z);
+    pair_loop<false, true>(thread, p);
 }
 #endif
+
+void Simulation::allow_simd(bool on) {
+#if ENDURING_DEM_X86
+  avx2_ = on && cpu_has_avx2();
+#else
+  (void)on;
+#endif
+}
 
 Simulation::Tally Simulation::contact_sums() const {
   Tally y = last_;

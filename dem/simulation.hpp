@@ -25,16 +25,22 @@
 //   notify_observers   formation/breakage events to the ContactObservers
 //
 // Data layout: System holds structure-of-arrays particle data indexed by particle id (never
-// reordered). The pair loop reads a per-particle record of two cache lines (Hot: position,
-// radius, half-step and predicted velocities and spins) written by kick_drift. ContactTable is
-// the Verlet list in CSR form (pairs i < j, partners sorted) with a slot per pair pointing to
-// the contact history (StoredContact, 64 bytes: birth time, spring, branch, dashpot force) in
-// per-thread pools that stay in place across rebuilds. For each particle the loop first tests
-// all partners for overlap and collects the touching ones (no unpredictable branch), then
-// evaluates those contacts; the tangential spring is carried without trigonometry
-// (carry_spring_tan). On x86-64 processors with AVX2 and FMA the loop runs in a copy compiled
-// for them (chosen at start-up; the results are bitwise reproducible on a given machine).
-// With n threads the pair loop is split into n contiguous ranges of i of about equal pair
+// reordered). The pair loop reads positions and radii from System and a per-particle record of
+// two cache lines (kernel::Hot: half-step and predicted velocities and spins, radius, inverse
+// radius, mass and moment of inertia) written by kick_drift; forces and torques go to
+// per-thread kernel::Acc records (each padded to four doubles). ContactTable is the Verlet list
+// in CSR form (pairs i < j, partners sorted; Simulation keeps the first particle of each pair
+// too) with a slot per pair pointing to the contact history (StoredContact, 64 bytes: spring,
+// dashpot force, branch, birth time) in per-thread pools that grow by blocks and stay in place
+// across rebuilds. The pair loop scans the pairs of its thread in order (minimum image,
+// overlap test; four at a time with AVX2), collects the touching ones of a chunk into a buffer
+// (opening and closing contacts on the way), and evaluates each chunk with the contact kernel
+// (pair_kernel.hpp: four contacts per AVX2 operation in structure-of-arrays registers, the
+// remainder and the portable build one at a time; the tangential spring carried without
+// trigonometry, carry_spring_tan). On x86-64 processors with AVX2 and FMA these run in copies
+// compiled for them (chosen at start-up with __builtin_cpu_supports; bitwise reproducible on a
+// given machine; the portable path agrees to round-off, tests/dem Kernel.*).
+// With n threads the pairs are split into n contiguous ranges of i of about equal pair
 // counts; each thread writes forces and torques into its own buffer, and the buffers are
 // summed in thread order, so a run is bitwise reproducible for a given thread count (and
 // continues bit-identically from a Checkpoint). Events are collected per thread and delivered
@@ -55,6 +61,7 @@
 #include "dem/contact_table.hpp"
 #include "dem/neighbour.hpp"
 #include "dem/observers.hpp"
+#include "dem/pair_kernel.hpp"
 #include "dem/system.hpp"
 #include "dem/thread_pool.hpp"
 
@@ -65,14 +72,6 @@
 #include <string>
 #include <utility>
 #include <vector>
-
-#if defined(__GNUC__) && defined(__x86_64__)
-#define ENDURING_DEM_X86 1
-#define ENDURING_DEM_INLINE inline __attribute__((always_inline))
-#else
-#define ENDURING_DEM_X86 0
-#define ENDURING_DEM_INLINE inline
-#endif
 
 namespace enduring::dem {
 
@@ -128,8 +127,11 @@ public:
   const ContactTable& contacts() const { return table_; }
   const NeighbourSearch& neighbours() const { return search_; }
   /// Force and torque on particle i at the last evaluation.
-  const Vec3& force(std::size_t i) const { return forces_[0][i]; }
-  const Vec3& torque(std::size_t i) const { return torques_[0][i]; }
+  const Vec3& force(std::size_t i) const { return acc_[0][i].f; }
+  const Vec3& torque(std::size_t i) const { return acc_[0][i].t; }
+  /// Evaluate contacts with the portable kernel even where AVX2 is available (tests compare
+  /// the two; true restores the default).
+  void allow_simd(bool on);
 
   /// Perturbations between steps (random kicks, prescribed motions in tests): set the
   /// peculiar velocity or the spin of particle i (not booked in the energy ledger). Positions
@@ -153,23 +155,6 @@ private:
     ContactSample last; ///< a break: the contact at its last evaluation in contact
   };
 
-  /// The pair loop's per-particle data, written by the first pass of a step: position and
-  /// 1/radius, the half-step velocity and spin (spring increments, consistent with the drift)
-  /// and the velocity and spin predicted for the evaluation time (dashpots). Two cache lines.
-  struct alignas(64) Hot {
-    Vec3 x;
-    double inv_radius;
-    Vec3 u;
-    double radius;
-    Vec3 w, up, wp;
-    double pad;
-  };
-  /// A touching pair found by the first pass over a particle's partners.
-  struct Touch {
-    Vec3 d;
-    double r2;
-    ContactTable::Index k, j;
-  };
   /// Per-thread sums of the particle passes.
   struct alignas(64) Partial {
     double work = 0.0, max2 = 0.0, work_z = 0.0; ///< work_z: the barostat's SLLOD term
@@ -191,13 +176,19 @@ private:
   void rebuild_list();
   void allocate_buffers();
   void fill_hot();
+  /// Sizes the touch buffers and fills pair_first_ for the current pair list.
   void size_touch_buffers();
-  template <bool Dashpot>
-  ENDURING_DEM_INLINE void pair_loop(unsigned thread, double rate, double rate_z);
+  /// Radii, masses and moments of inertia (and their inverses) into the pair loop's records.
+  void set_particle_constants();
+  template <bool Dashpot, bool Simd>
+  ENDURING_DEM_INLINE void pair_loop(unsigned thread, const kernel::Params& p);
 #if ENDURING_DEM_X86
-  __attribute__((target("avx2,fma"))) void pair_loop_avx2(unsigned thread, double rate,
-                                                          double rate_z, bool dashpot);
-  bool avx2_ = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  __attribute__((target("avx2,fma"))) void pair_loop_avx2(unsigned thread, const kernel::Params& p,
+                                                          bool dashpot);
+  static bool cpu_has_avx2() {
+    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  }
+  bool avx2_ = cpu_has_avx2();
 #endif
   double barostat_rate() const;
   double shear_rate_at(double t) const;
@@ -216,13 +207,16 @@ private:
   std::unique_ptr<ThreadPool> pool_;
 
   std::uint64_t steps_ = 0;
-  double strain_rate_z_ = 0.0; ///< the barostat's eps_dot_z during the current step
-  std::vector<std::vector<Vec3>> forces_, torques_; ///< per thread; [0] holds the sum
+  double strain_rate_z_ = 0.0;                ///< the barostat's eps_dot_z during the current step
+  std::vector<std::vector<kernel::Acc>> acc_; ///< forces and torques per thread; [0]: the sum
   std::vector<Tally> tallies_;
   std::vector<std::vector<Event>> events_;
-  std::vector<Hot> hot_;
+  std::vector<kernel::Hot> hot_;
   std::vector<ContactTable::Index> spare_offsets_, spare_partners_; ///< the next list's storage
-  std::vector<std::vector<Touch>> touch_;   ///< per thread, as long as the longest partner list
+  /// Per thread: the touching pairs of a chunk of particles (chunk + the longest list).
+  std::vector<std::vector<kernel::Touch>> touch_;
+  static constexpr std::size_t touch_chunk_ = 256;
+  std::vector<std::uint32_t> pair_first_;   ///< the first particle i of pair k of the list
   std::vector<Vec3> peculiar_displacement_; ///< since the last list build
   double max_peculiar_ = 0.0;               ///< largest |peculiar_displacement_|
   std::vector<Partial> partial_;            ///< per-thread partial sums, added in order

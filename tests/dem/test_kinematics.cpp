@@ -351,3 +351,104 @@ TEST(Config, BadInputIsReportedWithTheKey) {
 
 } // namespace
 } // namespace enduring::dem
+
+namespace enduring::dem {
+namespace {
+
+/// Largest |a_k - b_k| over two runs' forces and torques.
+double force_difference(const Simulation& a, const Simulation& b, double& scale) {
+  double diff = 0.0;
+  scale = 0.0;
+  for (std::size_t i = 0; i < a.system().size(); ++i) {
+    diff = std::max({diff, (a.force(i) - b.force(i)).norm(), (a.torque(i) - b.torque(i)).norm()});
+    scale = std::max({scale, a.force(i).norm(), a.torque(i).norm()});
+  }
+  return diff;
+}
+
+/// The four-lane AVX2 contact kernel evaluates the same contact law as the portable one: the
+/// forces, torques, springs and tallies of a sheared dense packing agree to round-off (the
+/// fused multiply-adds round differently), for the linear and the Hertz law with tension
+/// clipped, with spins fast enough that some twists take the std::tan branch, with sliding
+/// contacts (mu = 0.3, shear rate 1) and many formations and breaks. A wrong lane, a wrong
+/// transpose or a missing term would differ at O(1).
+TEST(Kernel, FourLaneKernelEqualsPortableKernel) {
+#if ENDURING_DEM_X86
+  if (!(__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")))
+    GTEST_SKIP() << "no AVX2/FMA on this processor";
+#else
+  GTEST_SKIP() << "no four-lane kernel on this architecture";
+#endif
+  for (const bool hertz : {false, true}) {
+    Config cfg;
+    cfg.shear = steady_shear(1.0);
+    if (hertz) {
+      cfg.contact.exponent = 1.5;
+      cfg.contact.forbid_tension = true;
+      cfg.dt = 5e-5;
+    }
+    // A lattice at contact with the radii grown by up to 3% (polydisperse, overlaps ~ 0.03),
+    // sheared into a dense flow.
+    System start = fcc_lattice(4, 0.74);
+    assign_random_velocities(start, 1.0, 3, 1.0);
+    std::mt19937_64 grow(9);
+    std::uniform_real_distribution<double> u01(0.0, 1.0);
+    for (std::size_t i = 0; i < start.size(); ++i) {
+      const double r = 1.0 + 0.03 * u01(grow);
+      start.radius[i] = r;
+      start.mass[i] = r * r * r;
+      start.inertia[i] = 0.4 * start.mass[i] * r * r;
+    }
+    Simulation pre(cfg, start);
+    for (int k = 0; k < 1500; ++k)
+      pre.step();
+    std::mt19937_64 rng(5);
+    std::normal_distribution<double> g(0.0, 30.0); // twists dt |omega| / 2 ~ 1e-3
+    for (std::size_t i = 0; i < pre.system().size(); ++i)
+      pre.set_spin(i, Vec3(g(rng), g(rng), g(rng)));
+    const Simulation::Checkpoint c = pre.checkpoint();
+    const std::size_t n = pre.system().size();
+    Simulation a(cfg, c), b(cfg, c);
+    b.allow_simd(false);
+    Counter ca, cb;
+    a.add_observer(ca);
+    b.add_observer(cb);
+    double worst = 0.0;
+    for (int k = 0; k < 200; ++k) {
+      a.step();
+      b.step();
+      double scale = 0.0;
+      const double diff = force_difference(a, b, scale);
+      worst = std::max(worst, diff / scale);
+    }
+    std::printf("hertz %d: largest force difference / largest force %.3g over 200 steps\n",
+                int(hertz), worst);
+    EXPECT_LT(worst, 1e-11) << "hertz = " << hertz;
+    EXPECT_GT(a.contacts().active(), 200u);
+    std::size_t compared = 0;
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::size_t j = i + 1; j < n; ++j) {
+        const std::optional<ContactState> x = a.contact_state(i, j), y = b.contact_state(i, j);
+        ASSERT_EQ(x.has_value(), y.has_value()) << i << "-" << j;
+        if (!x)
+          continue;
+        ++compared;
+        EXPECT_EQ(x->birth_time, y->birth_time);
+        // Springs are up to ~1e-2 long here; a new contact's first increment is ~1e-7.
+        EXPECT_LT((x->spring - y->spring).norm(), 1e-11 * y->spring.norm() + 1e-14);
+        EXPECT_LT((x->branch - y->branch).norm(), 1e-12);
+      }
+    EXPECT_EQ(compared, a.contacts().active());
+    const Observables oa = a.observables(), ob = b.observables();
+    EXPECT_NEAR(oa.ledger.dissipated(), ob.ledger.dissipated(), 1e-10 * ob.ledger.dissipated());
+    EXPECT_NEAR(oa.ledger.dissipated_sliding, ob.ledger.dissipated_sliding,
+                1e-10 * ob.ledger.dissipated_sliding);
+    EXPECT_GT(ob.ledger.dissipated_sliding, 0.0);
+    EXPECT_EQ(ca.n_formed, cb.n_formed);
+    EXPECT_EQ(ca.n_broken, cb.n_broken);
+    EXPECT_GT(ca.n_broken, 10u);
+  }
+}
+
+} // namespace
+} // namespace enduring::dem

@@ -31,6 +31,28 @@ check random-fraction "'Particles/Volume fraction' = '0.7'" $'subsection Particl
 check dt-too-large "'Numerics/Time step' = '0.001'" $'subsection Numerics\nset Time step = 0.001\nend'
 check bad-schedule "Schedule/Segments segment 1" $'subsection Schedule\nset Segments = steady(rate=0.1)\nend'
 check missing-end "missing 'end'" $'subsection Particles\nset Number = 256'
+# Barostat keys (dem/README.md).
+check barostat-enabled "'Barostat/Enabled' = 'maybe'" $'subsection Barostat\nset Enabled = maybe\nend'
+check barostat-tensile "'Barostat/Target normal stress' = '5'" $'subsection Barostat\nset Target normal stress = 5\nend'
+check barostat-zero "'Barostat/Target normal stress' = '0'" $'subsection Barostat\nset Enabled = true\nset Target normal stress = 0\nend'
+check barostat-tau "'Barostat/Relaxation time' = '0'" $'subsection Barostat\nset Relaxation time = 0\nend'
+# Checkpoint and state keys.
+check checkpoint-interval "'Output/Checkpoint interval' = '-1'" $'subsection Output\nset Checkpoint interval = -1\nend'
+check state-times "'Output/State times' = '-1'" $'subsection Output\nset State times = -1\nend'
+check state-file-missing "'Particles/State file' = 'nope.state0.h5'" $'subsection Particles\nset Preparation = state\nset State file = nope.state0.h5\nend'
+check state-file-empty "'Particles/State file' = ''" $'subsection Particles\nset Preparation = state\nend'
+# --restart without a checkpoint, and a left-over checkpoint without --restart.
+printf 'subsection Particles\nset Number = 256\nend\n' > good.prm
+for mode in restart-missing leftover; do
+  if [[ $mode == leftover ]]; then echo x > out.h5.ckpt; args=(); want="an unfinished run left the checkpoint"
+  else args=(--restart); want="'--restart' = 'out.h5.ckpt'"; fi
+  "$enduring" dem good.prm -o out.h5 "${args[@]}" > stdout.txt 2> stderr.txt; rc=$?
+  if [[ $rc -ne 2 ]] || [[ $(wc -l < stderr.txt) -ne 1 ]] || ! grep -q -- "$want" stderr.txt; then
+    echo "FAIL $mode: rc=$rc: $(cat stderr.txt)"; fail=1
+  else echo "ok   $mode: $(cat stderr.txt)"; fi
+  rm -f out.h5.ckpt
+  [[ $(md5sum out.h5) == "$before" ]] || { echo "FAIL $mode: out.h5 was changed"; fail=1; }
+done
 "$enduring" dem does-not-exist.prm -o out.h5 2> stderr.txt; rc=$?
 if [[ $rc -ne 2 ]] || ! grep -q "does-not-exist.prm" stderr.txt; then echo "FAIL missing file: rc=$rc"; fail=1; else echo "ok   missing file: $(cat stderr.txt)"; fi
 [[ $(md5sum out.h5) == "$before" ]] || { echo "FAIL: out.h5 was changed"; fail=1; }
