@@ -43,6 +43,12 @@ cd E1(cd z, double h) {
   return std::isinf(h) ? -1.0 / z : h * phi1(z * h);
 }
 
+/// int_0^h e^{-x (h - v)} e^{-y v} dv = e^{-x h} E1(x - y, h) = e^{-y h} E1(y - x, h), in the
+/// form whose exponential does not overflow (finite h).
+cd decayed(cd x, cd y, double h) {
+  return (x - y).real() <= 0.0 ? std::exp(-x * h) * E1(x - y, h) : std::exp(-y * h) * E1(y - x, h);
+}
+
 /// G(a, b, h) = int_0^h e^{a u} E1(b - a, u) du = (E1(b, h) - E1(a, h))/(b - a), the divided
 /// difference h^2 exp[h a, h b, 0]: the (0, 2) entry of exp(h [[a, 1, 0], [0, b, 1], [0, 0, 0]])
 /// (scaling and squaring, no cancellation when a ~ b or a, b ~ 0). Infinite h: 1/(a b).
@@ -85,7 +91,7 @@ struct SteadyInputs {
 /// Mandel S_k = scale.block(6k, 0, 6, K) g + onset.block(6k, 0, 6, 6) vec(T_on).
 struct SteadyBasis {
   std::vector<double> n, mean_age;
-  Eigen::MatrixXd scale, onset;
+  Eigen::MatrixXd scale, pressure, onset; ///< pressure: the response to unit q_k
 };
 
 // Derivation (docs/theory.md "Calibration"): a contact born at age 0 carries, in its cohort's
@@ -93,71 +99,136 @@ struct SteadyBasis {
 // s~(0) = nu gamma_dot_eq T_on, population p(a) = nu exp(-int r_g); spatial s = M(a) s~ with
 // M(a) = exp(Wm a) the Mandel rotation. With Wm = U diag(lambda) U^-1 every bin integral is a
 // sum of complex exponentials, integrated exactly by E1 and G2.
-SteadyBasis steady_basis(const SteadyInputs& in) {
-  const AgePartition& part = *in.partition;
-  const std::size_t K = part.size();
-  const Mat6 Wm = mandel::matrix_of([&](const Mat3& x) { return Mat3(in.W * x - x * in.W); });
+//
+// The integrals of one bin depend only on that bin's rates (per unit population at its start);
+// SteadyCache keeps them and recomputes a bin only when its rates change, so a change of one
+// rate (the finite differences of the fit) costs one bin, not the whole spectrum.
+struct Eigenbasis {
   Mat6c U = Mat6c::Identity(), Ui = Mat6c::Identity();
   Vec6c lam = Vec6c::Zero();
+  Vec6c dp = Vec6c::Zero(); ///< Ui vec(D)
+};
+
+Eigenbasis eigenbasis_of(const SteadyInputs& in) {
+  Eigenbasis e;
+  const Mat6 Wm = mandel::matrix_of([&](const Mat3& x) { return Mat3(in.W * x - x * in.W); });
   if (Wm.norm() > 0.0) {
     Eigen::ComplexEigenSolver<Mat6c> es(Wm.cast<cd>());
-    U = es.eigenvectors();
-    lam = es.eigenvalues();
-    Ui = U.inverse();
+    e.U = es.eigenvectors();
+    e.lam = es.eigenvalues();
+    e.Ui = e.U.inverse();
   }
+  e.dp = e.Ui * mandel::vec(in.D).cast<cd>();
+  return e;
+}
+
+/// One bin's integrals per unit population at the bin's start.
+struct BinPiece {
+  double rg = nan, rs = nan; ///< the rates they were computed for
+  double len = 0.0, mean_age = 0.0, decay_g = 0.0, decay_s = 0.0;
+  Mat6 O = Mat6::Zero();       ///< onset stress carried at the bin's start -> bin's total
+  Vec6 own = Vec6::Zero();     ///< loading inside the bin, total over the bin
+  Vec6 carried = Vec6::Zero(); ///< loading inside the bin, still carried at its end
+  double iso_own = 0.0, iso_carried = 0.0; ///< the same for a unit isotropic loading rate
+};
+
+BinPiece bin_piece(const SteadyInputs& in, const Eigenbasis& e, std::size_t k) {
+  const AgePartition& part = *in.partition;
+  const std::size_t K = part.size();
+  const double lo = part.lower(k), h = k + 1 == K ? inf : part.upper(k) - lo;
+  BinPiece b;
+  const double rg = b.rg = in.rg[k], rs = b.rs = in.rs[k];
+  b.len = E1(-rg, h).real();
+  b.mean_age = lo + G2(-rg, -rg, h).real() / b.len;
+  b.decay_g = k + 1 < K ? std::exp(-rg * h) : 0.0;
+  b.decay_s = k + 1 < K ? std::exp(-rs * h) : 0.0;
+  Vec6c diag;
+  for (int i = 0; i < 6; ++i)
+    diag(i) = std::exp(e.lam(i) * lo) * E1(e.lam(i) - rs, h);
+  b.O = (e.U * diag.asDiagonal() * e.Ui).real();
+  if (!in.G)
+    return b;
+  // Isotropic loading (collisional pressure, invariant under the cohort rotation):
+  // int_bin da int_lo^a e^{-r_g (b - lo)} e^{-r_S (a - b)} db, and what is left at the end.
+  b.iso_own = G2(-rs, -rg, h).real();
+  b.iso_carried = k + 1 < K ? decayed(rs, rg, h).real() : 0.0;
+  const Mat6c H = e.Ui * (*in.G)[k].cast<cd>() * e.U;
+  Vec6c c, y_end, own;
+  for (int j = 0; j < 6; ++j)
+    c(j) = e.dp(j) * std::exp(-e.lam(j) * lo);
+  for (int i = 0; i < 6; ++i) {
+    cd sum = 0.0;
+    for (int j = 0; j < 6; ++j)
+      sum += H(i, j) * c(j) * G2(e.lam(i) - rs, e.lam(i) - e.lam(j) - rg, h);
+    own(i) = std::exp(e.lam(i) * lo) * sum;
+  }
+  b.own = (e.U * own).real();
+  if (k + 1 < K) {
+    for (int j = 0; j < 6; ++j)
+      y_end(j) = c(j) * decayed(rs, rg + e.lam(j), h);
+    b.carried = (*in.G)[k] * (e.U * y_end).real(); // cohort frame, at the bin's end
+  }
+  return b;
+}
+
+/// The steady basis of the bins' pieces (cheap: products only).
+SteadyBasis assemble(const SteadyInputs& in, const std::vector<BinPiece>& pieces) {
+  const std::size_t K = pieces.size();
   SteadyBasis out;
   out.n.resize(K);
   out.mean_age.resize(K);
-  out.onset = Eigen::MatrixXd::Zero(6 * K, 6);
-  std::vector<Mat6> O(K);
-  std::vector<double> p0(K), LS(K), lo(K), h(K);
-  double p = in.nu, ls = 0.0;
+  out.onset = Eigen::MatrixXd::Zero(6 * long(K), 6);
+  std::vector<double> p0(K);
+  double p = in.nu, es = 1.0;
   for (std::size_t k = 0; k < K; ++k) {
-    lo[k] = part.lower(k);
-    h[k] = k + 1 == K ? inf : part.upper(k) - lo[k];
+    const BinPiece& b = pieces[k];
     p0[k] = p;
-    LS[k] = ls;
-    const double rg = in.rg[k], rs = in.rs[k];
-    const double len = E1(-rg, h[k]).real();
-    out.n[k] = p * len;
-    out.mean_age[k] = lo[k] + G2(-rg, -rg, h[k]).real() / len;
-    Vec6c diag;
-    for (int i = 0; i < 6; ++i)
-      diag(i) = std::exp(lam(i) * lo[k]) * E1(lam(i) - rs, h[k]);
-    O[k] = (U * diag.asDiagonal() * Ui).real();
-    out.onset.block(6 * long(k), 0, 6, 6) = in.nu * in.gd * std::exp(-ls) * O[k];
-    if (k + 1 < K) {
-      p *= std::exp(-rg * h[k]);
-      ls += rs * h[k];
-    }
+    out.n[k] = p * b.len;
+    out.mean_age[k] = b.mean_age;
+    out.onset.block(6 * long(k), 0, 6, 6) = in.nu * in.gd * es * b.O;
+    p *= b.decay_g;
+    es *= b.decay_s;
   }
   if (!in.G)
     return out;
-  out.scale = Eigen::MatrixXd::Zero(6 * K, K);
-  const Vec6c dp = Ui * mandel::vec(in.D).cast<cd>();
+  out.scale = Eigen::MatrixXd::Zero(6 * long(K), long(K));
+  out.pressure = Eigen::MatrixXd::Zero(6 * long(K), long(K));
+  Vec6 iso = Vec6::Zero(); // the loading -gamma_dot_eq I per unit q
+  iso.head<3>().setConstant(-in.gd);
   for (std::size_t m = 0; m < K; ++m) {
-    const double rg = in.rg[m], rs = in.rs[m];
-    const Mat6c H = Ui * (*in.G)[m].cast<cd>() * U;
-    Vec6c c, y_end, own;
-    for (int j = 0; j < 6; ++j)
-      c(j) = p0[m] * dp(j) * std::exp(-lam(j) * lo[m]);
-    for (int i = 0; i < 6; ++i) {
-      cd sum = 0.0;
-      for (int j = 0; j < 6; ++j)
-        sum += H(i, j) * c(j) * G2(lam(i) - rs, lam(i) - lam(j) - rg, h[m]);
-      own(i) = std::exp(lam(i) * lo[m]) * sum;
+    out.scale.block(6 * long(m), long(m), 6, 1) = p0[m] * pieces[m].own;
+    out.pressure.block(6 * long(m), long(m), 6, 1) = p0[m] * pieces[m].iso_own * iso;
+    const Vec6 iso_carried = pieces[m].iso_carried * iso;
+    double f = p0[m];
+    for (std::size_t k = m + 1; k < K; ++k) {
+      out.scale.block(6 * long(k), long(m), 6, 1) = f * (pieces[k].O * pieces[m].carried);
+      out.pressure.block(6 * long(k), long(m), 6, 1) = f * (pieces[k].O * iso_carried);
+      f *= pieces[k].decay_s;
     }
-    out.scale.block(6 * long(m), long(m), 6, 1) = (U * own).real();
-    if (m + 1 == K)
-      continue;
-    for (int j = 0; j < 6; ++j)
-      y_end(j) = c(j) * std::exp(-rs * h[m]) * E1(rs - rg - lam(j), h[m]);
-    const Vec6 carried = (*in.G)[m] * (U * y_end).real(); // cohort frame, at the bin's end
-    const double ls_end = LS[m] + rs * h[m];
-    for (std::size_t k = m + 1; k < K; ++k)
-      out.scale.block(6 * long(k), long(m), 6, 1) = std::exp(-(LS[k] - ls_end)) * O[k] * carried;
   }
   return out;
+}
+
+/// Steady bases of one shear rate for changing rates (the structure of in fixed).
+class SteadyCache {
+public:
+  explicit SteadyCache(const SteadyInputs& in) : e_(eigenbasis_of(in)) {}
+  SteadyBasis basis(const SteadyInputs& in) {
+    pieces_.resize(in.partition->size());
+    for (std::size_t k = 0; k < pieces_.size(); ++k)
+      if (!(pieces_[k].rg == in.rg[k] && pieces_[k].rs == in.rs[k]))
+        pieces_[k] = bin_piece(in, e_, k);
+    return assemble(in, pieces_);
+  }
+
+private:
+  Eigenbasis e_;
+  std::vector<BinPiece> pieces_;
+};
+
+SteadyBasis steady_basis(const SteadyInputs& in) {
+  SteadyCache cache(in);
+  return cache.basis(in);
 }
 
 Mat3 simple_shear_L(double rate) {
@@ -180,7 +251,7 @@ SteadyInputs inputs_of(const Parameters& p, double rate, const std::vector<Mat6>
   in.rs.resize(K);
   for (std::size_t k = 0; k < K; ++k) {
     in.rg[k] = k < ns ? p.population_rate[k] : in.gd / p.c_s;
-    in.rs[k] = k < ns ? p.stress_rate[k] : in.gd / p.c_s;
+    in.rs[k] = k < ns ? p.stress_rate[k] : in.gd / p.c_S_value();
   }
   in.G = G;
   return in;
@@ -190,10 +261,12 @@ SteadySpectrum spectrum_of(const Parameters& p, double rate, const std::vector<M
   const SteadyInputs in = inputs_of(p, rate, &G);
   const SteadyBasis b = steady_basis(in);
   const std::size_t K = p.bins();
-  Eigen::VectorXd g(static_cast<Eigen::Index>(K));
-  for (std::size_t k = 0; k < K; ++k)
+  Eigen::VectorXd g(static_cast<Eigen::Index>(K)), q(static_cast<Eigen::Index>(K));
+  for (std::size_t k = 0; k < K; ++k) {
     g(long(k)) = p.stiffness_scale[k];
-  const Eigen::VectorXd v = b.scale * g + b.onset * mandel::vec(p.onset_stress);
+    q(long(k)) = p.pressure_rate_of(k);
+  }
+  const Eigen::VectorXd v = b.scale * g + b.pressure * q + b.onset * mandel::vec(p.onset_stress);
   SteadySpectrum s;
   s.n = b.n;
   s.mean_age = b.mean_age;
@@ -380,8 +453,11 @@ Eigen::VectorXd nnls(const Eigen::MatrixXd& A, const Eigen::VectorXd& b) {
   return x;
 }
 
-CalibrationRun forward_run(const Parameters& p, double shear_rate) {
+CalibrationRun forward_run(const Parameters& p, double shear_rate,
+                           const std::vector<double>& unloading) {
   p.validate();
+  if (!unloading.empty() && unloading.size() != p.short_bins())
+    throw std::invalid_argument("forward_run: one unloading rate per short bin");
   const std::vector<Mat6> G = unit_stiffness_of(p);
   const SteadyInputs in = inputs_of(p, shear_rate, &G);
   const SteadySpectrum s = spectrum_of(p, shear_rate, G);
@@ -396,7 +472,13 @@ CalibrationRun forward_run(const Parameters& p, double shear_rate) {
   r.n = s.n;
   r.S = s.S;
   r.hazard = in.rg;
-  r.stress_rate = in.rs;
+  r.stress_rate = in.rg; // long bins: the population rate (not used by the fit)
+  for (std::size_t k = 0; k < p.short_bins(); ++k) {
+    const double u = unloading.empty() ? 0.0 : unloading[k];
+    if (!(u >= 0.0 && u <= in.rs[k]))
+      throw std::invalid_argument("forward_run: unloading rates in [0, stress rate]");
+    r.stress_rate[k] = in.rs[k] - u;
+  }
   const Eigen::VectorXd onset = b.onset * mandel::vec(p.onset_stress);
   for (std::size_t k = 0; k < K; ++k) {
     r.S_dashpot.push_back(mandel::mat(onset.segment<6>(6 * long(k))));
@@ -546,20 +628,26 @@ CalibrationRun read_calibration_run(const std::string& path) {
 Parameters Calibration::parameters_of(const Eigen::VectorXd& th) const {
   Parameters p = parameters;
   const std::size_t ns = short_bins, K = p.bins();
+  const std::size_t n1 = 2 * ns + 3, lin = n1 + ns + 1;
   for (std::size_t k = 0; k < ns; ++k) {
     p.population_rate[k] = th(long(k));
-    p.stress_rate[k] = th(long(ns + k));
+    p.stress_rate[k] = th(long(ns + k)) + th(long(n1 + k)); // breaks + unloading
   }
   p.c_s = 1.0 / th(long(2 * ns));
+  p.c_S = fit_stress_weissenberg ? 1.0 / th(long(n1 + ns)) : 0.0;
   p.formation_rest = 0.0;
   p.formation_coefficient = std::exp(th(long(2 * ns + 1)));
   p.formation_exponent = th(long(2 * ns + 2));
-  const std::size_t n1 = 2 * ns + 3;
-  for (std::size_t k = 0; k < K; ++k)
-    p.stiffness_scale[k] = th(long(n1 + k));
+  p.pressure_rate.assign(K, 0.0);
+  for (std::size_t k = 0; k < K; ++k) {
+    p.stiffness_scale[k] = th(long(lin + k));
+    p.pressure_rate[k] = th(long(lin + K + k));
+  }
+  if (!fit_pressure)
+    p.pressure_rate.clear();
   p.onset_stress.setZero();
   for (std::size_t r = 0; r < onset_rays.size(); ++r)
-    p.onset_stress -= th(long(n1 + K + r)) * onset_rays[r];
+    p.onset_stress -= th(long(lin + 2 * K + r)) * onset_rays[r];
   return p;
 }
 
@@ -622,12 +710,17 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
                      "an age at or below the partition's last edge and above 0 (at least one "
                      "short and one long bin): " +
                          part.to_string());
-  const std::size_t ns = K - long_bins, n1 = 2 * ns + 3, nray = 5, n = n1 + K + nray;
+  // theta = [stage 1: n1 | unloading rates u_k, 1/c_S: nq | g_k, t_r: nlin].
+  const std::size_t ns = K - long_bins, n1 = 2 * ns + 3, nray = 5, nq = ns + 1;
+  const std::size_t lin = n1 + nq, nlin = 2 * K + nray, n = lin + nlin, n2 = nq + nlin;
   const std::size_t J = runs.size();
   const double z = normal_quantile(0.5 + 0.5 * o.confidence);
 
   Calibration c;
   c.short_bins = ns;
+  c.fit_unloading = o.fit_unloading;
+  c.fit_stress_weissenberg = o.fit_stress_weissenberg;
+  c.fit_pressure = o.fit_pressure;
   c.onset_rays = onset_rays();
   c.confidence = o.confidence;
   for (const auto& r : runs) {
@@ -637,12 +730,17 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   for (std::size_t k = 0; k < ns; ++k)
     c.names.push_back("population rate " + std::to_string(k));
   for (std::size_t k = 0; k < ns; ++k)
-    c.names.push_back("stress rate " + std::to_string(k));
+    c.names.push_back("stress rate through breaks " + std::to_string(k));
   c.names.push_back("1/c_s");
   c.names.push_back("ln nu_1");
   c.names.push_back("beta");
+  for (std::size_t k = 0; k < ns; ++k)
+    c.names.push_back("unloading rate " + std::to_string(k));
+  c.names.push_back("1/c_S");
   for (std::size_t k = 0; k < K; ++k)
     c.names.push_back("stiffness scale " + std::to_string(k));
+  for (std::size_t k = 0; k < K; ++k)
+    c.names.push_back("collisional pressure rate " + std::to_string(k));
   for (std::size_t r = 0; r < nray; ++r)
     c.names.push_back("onset ray " + std::to_string(r));
   Eigen::VectorXd theta = Eigen::VectorXd::Zero(long(n));
@@ -677,7 +775,12 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
       }
       const long i = long(offset + k);
       if (pts.empty()) {
-        if (stress) {
+        if (stress && o.fit_unloading) {
+          c.notes.push_back("bin " + std::to_string(k) +
+                            ": no stress loss through breaks measured; 0 (the unloading rate "
+                            "carries the stress loss)");
+          c.at_bound[std::size_t(i)] = true;
+        } else if (stress) {
           theta(i) = theta(long(k));
           C1(i, i) = C1(long(k), long(k));
           C1(i, long(k)) = C1(long(k), i) = C1(long(k), long(k));
@@ -704,7 +807,7 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     C1.block(long(offset), long(offset), long(ns), long(ns)) *= birge;
   };
   Residual res_g{"short-age breakage rates 1/tau_g,k (rate-independent)"};
-  Residual res_s{"short-age stress-loss rates 1/tau_S,k (pressure-weighted)"};
+  Residual res_s{"short-age stress loss through breaks b_k (pressure-weighted)"};
   weighted_means(false, 0, res_g);
   if (o.stress_rate_from_population) {
     C1.block(long(ns), long(ns), long(ns), long(ns)) = C1.block(0, 0, long(ns), long(ns));
@@ -814,6 +917,14 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     c.residuals.push_back(res);
   }
 
+  // ---- the start of stage 2: stress leaves a short bin with its population (u_k = r_g,k - b_k,
+  // Eq. 13's single rate where the breaks do not carry it) and c_S = c_s
+  for (std::size_t k = 0; k < ns; ++k)
+    theta(long(n1 + k)) =
+        o.fit_unloading ? std::max(theta(long(k)) - theta(long(ns + k)), 1e-3 * theta(long(k)))
+                        : 0.0;
+  theta(long(n1 + ns)) = theta(long(2 * ns));
+
   // ---- the law's structure: partition, rates, fabric (counter-rotated to the birth frame)
   Parameters& p = c.parameters;
   p = Parameters{};
@@ -883,66 +994,229 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
 
   // ---- stage 2: the spectrum, NNLS in (g_k, onset rays)
   const SpectrumRows data = spectrum_rows(runs);
-  if (data.rows.size() < K + nray)
+  if (data.rows.size() < nlin)
     throw InputError(runs[0].source + ": /age_statistics/spectrum/S",
                      std::to_string(data.rows.size()) + " usable components",
-                     "at least " + std::to_string(K + nray) +
+                     "at least " + std::to_string(nlin) +
                          " components with standard errors > 0 over all runs");
   Eigen::MatrixXd ray_vecs(6, long(nray));
   for (std::size_t r = 0; r < nray; ++r)
     ray_vecs.col(long(r)) = -mandel::vec(c.onset_rays[r]);
   const long m2 = long(data.rows.size());
+  std::vector<SteadyCache> caches; // per run: the bin integrals of the last rates
   auto design = [&](const Eigen::VectorXd& th, Eigen::MatrixXd& A, Eigen::VectorXd& b) {
     const Parameters q = c.parameters_of(th);
-    A.resize(m2, long(K + nray));
+    A.resize(m2, long(nlin));
     b.resize(m2);
     std::vector<SteadyBasis> bases;
-    for (std::size_t j = 0; j < J; ++j)
-      bases.push_back(steady_basis(inputs_of(q, runs[j].shear_rate, &c.unit_stiffness)));
+    for (std::size_t j = 0; j < J; ++j) {
+      const SteadyInputs in = inputs_of(q, runs[j].shear_rate, &c.unit_stiffness);
+      if (caches.size() < J)
+        caches.emplace_back(in);
+      bases.push_back(caches[j].basis(in));
+    }
     for (long i = 0; i < m2; ++i) {
       const auto& row = data.rows[std::size_t(i)];
       const SteadyBasis& B = bases[row.run];
       const long mr = 6 * long(row.bin) + row.comp;
       const double f = mandel_factor(row.comp) / row.sigma;
       A.block(i, 0, 1, long(K)) = f * B.scale.row(mr);
-      A.block(i, long(K), 1, long(nray)) = f * B.onset.row(mr) * ray_vecs;
+      A.block(i, long(K), 1, long(K)) = o.fit_pressure ? Eigen::MatrixXd(f * B.pressure.row(mr))
+                                                       : Eigen::MatrixXd::Zero(1, long(K));
+      A.block(i, long(2 * K), 1, long(nray)) = f * B.onset.row(mr) * ray_vecs;
       b(i) = row.value / row.sigma;
     }
   };
-  Eigen::MatrixXd A;
-  Eigen::VectorXd b;
-  design(theta, A, b);
-  const Eigen::VectorXd x2 = nnls(A, b);
+  // Variable projection (docs/theory.md 10.1): for given unloading rates u_k and 1/c_S the
+  // spectrum is linear in (g_k, t_r), solved by NNLS; a projected Levenberg-Marquardt over the
+  // free (u_k >= 0, 1/c_S > 0) outside, with the Jacobian of the projected residual (NNLS active
+  // set fixed) by forward differences and Marquardt's diagonal scaling (scale-free in the rates).
+  std::vector<std::size_t> qfree; // indices into the q block
+  for (std::size_t k = 0; k < ns; ++k)
+    if (o.fit_unloading)
+      qfree.push_back(k);
+  if (o.fit_stress_weissenberg)
+    qfree.push_back(ns);
+  const long nf = long(qfree.size());
+  double rate_scale = 1.0;
+  for (std::size_t k = 0; k < ns; ++k)
+    rate_scale = std::max(rate_scale, theta(long(k)));
+  // Bounds: u_k in [0, 1e3/width_k] (beyond ~10/width a bin is in local equilibrium, where
+  // the spectrum only measures g_k/u_k and q_k/u_k: the cap keeps that flat direction from
+  // drifting to infinity), 1/c_S in [1e-6/c_s, inf).
+  Eigen::VectorXd lower(nf), upper(nf), v(nf); // bounds and the current values
+  for (long i = 0; i < nf; ++i) {
+    const std::size_t q = qfree[std::size_t(i)];
+    v(i) = theta(long(n1 + q));
+    lower(i) = q < ns ? 0.0 : 1e-6 * theta(long(2 * ns));
+    upper(i) = q < ns ? 1e3 / (part.upper(q) - part.lower(q)) : inf;
+    v(i) = std::min(v(i), upper(i));
+  }
+  auto with_q = [&](const Eigen::VectorXd& values) {
+    Eigen::VectorXd th = theta;
+    for (long i = 0; i < nf; ++i)
+      th(long(n1 + qfree[std::size_t(i)])) = values(i);
+    return th;
+  };
+  struct Projection {
+    Eigen::MatrixXd A;
+    Eigen::VectorXd b, x, r;
+    double chi2 = 0.0;
+  };
+  auto project = [&](const Eigen::VectorXd& th) {
+    Projection P;
+    design(th, P.A, P.b);
+    P.x = nnls(P.A, P.b);
+    P.r = P.A * P.x - P.b;
+    P.chi2 = P.r.squaredNorm();
+    return P;
+  };
+  Projection cur = project(with_q(v));
+  {
+    double lambda = 1e-3;
+    for (std::size_t it = 0; it < 100 && nf > 0; ++it) {
+      c.iterations = it + 1;
+      std::vector<int> active;
+      for (long j = 0; j < cur.x.size(); ++j)
+        if (cur.x(j) > 0.0)
+          active.push_back(int(j));
+      Eigen::MatrixXd Jq(m2, nf);
+      for (long i = 0; i < nf; ++i) {
+        const double h = 1e-6 * std::max(v(i), 1e-6 * rate_scale);
+        Eigen::VectorXd w = v;
+        w(i) += h;
+        Eigen::MatrixXd Ai;
+        Eigen::VectorXd bi;
+        design(with_q(w), Ai, bi);
+        Jq.col(i) = (Ai * solve_on(Ai, bi, active) - bi - cur.r) / h;
+      }
+      const Eigen::VectorXd grad = Jq.transpose() * cur.r;
+      // Variables at their bound with the gradient pushing outwards stay there this iteration.
+      std::vector<long> F;
+      for (long i = 0; i < nf; ++i)
+        if ((v(i) > lower(i) || grad(i) < 0.0) && (v(i) < upper(i) || grad(i) > 0.0))
+          F.push_back(i);
+      if (F.empty())
+        break;
+      Eigen::MatrixXd JF(m2, long(F.size()));
+      for (std::size_t a = 0; a < F.size(); ++a)
+        JF.col(long(a)) = Jq.col(F[a]);
+      const Eigen::MatrixXd N = JF.transpose() * JF;
+      const Eigen::VectorXd gF = JF.transpose() * cur.r;
+      bool accepted = false, converged = false;
+      while (lambda < 1e12) {
+        Eigen::MatrixXd M = N;
+        for (long i = 0; i < M.rows(); ++i)
+          M(i, i) += lambda * std::max(N(i, i), 1e-12 * (1.0 + N.diagonal().maxCoeff()));
+        const Eigen::VectorXd d = -M.ldlt().solve(gF);
+        Eigen::VectorXd trial = v;
+        for (std::size_t a = 0; a < F.size(); ++a)
+          trial(F[a]) = std::clamp(v(F[a]) + d(long(a)), lower(F[a]), upper(F[a]));
+        const double step =
+            ((trial - v).cwiseQuotient((v.cwiseAbs().array() + 1e-6 * rate_scale).matrix()))
+                .cwiseAbs()
+                .maxCoeff();
+        if (step < 1e-12) {
+          converged = true;
+          break;
+        }
+        Projection next = project(with_q(trial));
+        if (next.chi2 < cur.chi2) {
+          converged = cur.chi2 - next.chi2 < 1e-8 * (1.0 + next.chi2) || step < 1e-10;
+          v = trial;
+          cur = std::move(next);
+          lambda = std::max(lambda / 3.0, 1e-12);
+          accepted = true;
+          break;
+        }
+        lambda *= 4.0;
+      }
+      if (!accepted || converged)
+        break;
+    }
+  }
+  theta = with_q(v);
+  if (!o.fit_stress_weissenberg)
+    theta(long(n1 + ns)) = theta(long(2 * ns)); // c_S = c_s (written as "c_s")
+  for (long i = 0; i < nf; ++i)
+    if (v(i) <= lower(i) || v(i) >= upper(i)) // at a bound
+      c.at_bound[n1 + qfree[std::size_t(i)]] = true;
+  cur = project(theta);
+  const Eigen::VectorXd& x2 = cur.x;
+  const Eigen::MatrixXd& A = cur.A;
   std::vector<int> free;
   for (long i = 0; i < x2.size(); ++i) {
-    theta(long(n1) + i) = x2(i);
+    theta(long(lin) + i) = x2(i);
     if (x2(i) > 0.0)
       free.push_back(int(i));
     else
-      c.at_bound[n1 + std::size_t(i)] = true;
+      c.at_bound[lin + std::size_t(i)] = true;
   }
+  // The joint Jacobian of the weighted residual at the solution in the stage-2 parameters that
+  // are free: (u_k, 1/c_S) not at a bound (central differences at fixed g_k, t_r) and the free
+  // (g_k, t_r) (the design columns). Columns scaled to unit norm for the inverse.
+  std::vector<long> p2; // indices into theta
+  for (long i = 0; i < nf; ++i)
+    if (!c.at_bound[n1 + qfree[std::size_t(i)]])
+      p2.push_back(long(n1 + qfree[std::size_t(i)]));
+  const std::size_t nqf = p2.size();
+  for (int j : free)
+    p2.push_back(long(lin) + j);
+  Eigen::MatrixXd J2(m2, long(p2.size()));
+  for (std::size_t i = 0; i < nqf; ++i) {
+    const double v = theta(p2[i]), h = 1e-5 * v;
+    Eigen::VectorXd tp = theta, tm = theta;
+    tp(p2[i]) += h;
+    tm(p2[i]) -= h;
+    Eigen::MatrixXd Ap, Am;
+    Eigen::VectorXd bp, bm;
+    design(tp, Ap, bp);
+    design(tm, Am, bm);
+    J2.col(long(i)) = (Ap - Am) * x2 / (2.0 * h);
+  }
+  for (std::size_t i = nqf; i < p2.size(); ++i)
+    J2.col(long(i)) = A.col(p2[i] - long(lin));
   Residual res2{"stress spectrum S_k, 6 components per bin and run"};
   res2.points = std::size_t(m2);
-  res2.parameters = free.size();
-  res2.chi2 = (A * x2 - b).squaredNorm();
-  const long dof2 = m2 - long(free.size());
+  res2.parameters = p2.size();
+  res2.chi2 = cur.chi2;
+  const long dof2 = m2 - long(p2.size());
   const double birge2 = dof2 > 0 ? std::max(1.0, res2.chi2 / double(dof2)) : 1.0;
-  Eigen::MatrixXd C2 = Eigen::MatrixXd::Zero(long(K + nray), long(K + nray));
-  if (!free.empty()) {
-    Eigen::MatrixXd AF(m2, long(free.size()));
-    for (std::size_t i = 0; i < free.size(); ++i)
-      AF.col(long(i)) = A.col(free[i]);
-    const Eigen::MatrixXd info = AF.transpose() * AF;
-    const Eigen::MatrixXd inv =
-        info.ldlt().solve(Eigen::MatrixXd::Identity(info.rows(), info.cols())) * birge2;
-    for (std::size_t a = 0; a < free.size(); ++a)
-      for (std::size_t bb = 0; bb < free.size(); ++bb)
-        C2(free[a], free[bb]) = inv(long(a), long(bb));
+  // (J^T J)^-1 J^T: the linear response of the stage-2 parameters to the residual.
+  Eigen::MatrixXd response = Eigen::MatrixXd::Zero(long(p2.size()), m2);
+  Eigen::MatrixXd C2 = Eigen::MatrixXd::Zero(long(n2), long(n2));
+  if (!p2.empty()) {
+    Eigen::VectorXd colscale(long(p2.size()));
+    Eigen::MatrixXd Js = J2;
+    for (long i = 0; i < Js.cols(); ++i) {
+      colscale(i) = Js.col(i).norm() > 0.0 ? Js.col(i).norm() : 1.0;
+      Js.col(i) /= colscale(i);
+    }
+    // (Js^T Js)^-1 by its eigendecomposition, singular values floored at 1e-8 of the largest:
+    // a direction the data do not constrain (e.g. g_k and u_k of a bin in local equilibrium,
+    // where only g_k/u_k is measured) gets a variance ~1e16 times the best one instead of a
+    // breakdown.
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Js.transpose() * Js);
+    Eigen::VectorXd ev = es.eigenvalues();
+    const double floor = 1e-16 * std::max(ev.maxCoeff(), 1e-300);
+    for (long i = 0; i < ev.size(); ++i) {
+      if (ev(i) < floor)
+        ++c.unresolved_directions;
+      ev(i) = 1.0 / std::max(ev(i), floor);
+    }
+    const Eigen::MatrixXd inv = es.eigenvectors() * ev.asDiagonal() * es.eigenvectors().transpose();
+    const Eigen::MatrixXd Cs =
+        colscale.cwiseInverse().asDiagonal() * inv * colscale.cwiseInverse().asDiagonal();
+    response = Cs * J2.transpose();
+    for (std::size_t a = 0; a < p2.size(); ++a)
+      for (std::size_t bb = 0; bb < p2.size(); ++bb)
+        C2(p2[a] - long(n1), p2[bb] - long(n1)) = Cs(long(a), long(bb)) * birge2;
   }
-  // Propagation of stage 1: d theta_2 / d theta_1 by central differences with the active set
-  // fixed, step 1e-3 standard errors.
-  Eigen::MatrixXd Jac = Eigen::MatrixXd::Zero(long(K + nray), long(n1));
-  for (std::size_t i = 0; i < n1; ++i) {
+  // Propagation of stage 1: d theta_2 / d theta_1 = -(J^T J)^-1 J^T dr/d theta_1 (Gauss-Newton;
+  // the residual's derivative at fixed stage-2 parameters by central differences at 1e-3
+  // standard errors).
+  Eigen::MatrixXd Jac = Eigen::MatrixXd::Zero(long(n2), long(n1));
+  for (std::size_t i = 0; i < n1 && !p2.empty(); ++i) {
     const double s = std::sqrt(C1(long(i), long(i)));
     if (!(s > 0.0))
       continue;
@@ -950,17 +1224,26 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     Eigen::VectorXd tp = theta, tm = theta;
     tp(long(i)) += step;
     tm(long(i)) -= step;
+    if (!o.fit_stress_weissenberg && i == 2 * ns) { // c_S follows c_s
+      tp(long(n1 + ns)) += step;
+      tm(long(n1 + ns)) -= step;
+    }
     Eigen::MatrixXd Ap, Am;
     Eigen::VectorXd bp, bm;
     design(tp, Ap, bp);
     design(tm, Am, bm);
-    Jac.col(long(i)) = (solve_on(Ap, bp, free) - solve_on(Am, bm, free)) / (2.0 * step);
+    const Eigen::VectorXd dr = (Ap - Am) * x2 / (2.0 * step);
+    const Eigen::VectorXd d = -response * dr;
+    for (std::size_t a = 0; a < p2.size(); ++a)
+      Jac(p2[a] - long(n1), long(i)) = d(long(a));
   }
+  if (!o.fit_stress_weissenberg) // 1/c_S = 1/c_s exactly
+    Jac(long(ns), long(2 * ns)) = 1.0;
   Eigen::MatrixXd C = Eigen::MatrixXd::Zero(long(n), long(n));
   C.topLeftCorner(long(n1), long(n1)) = C1;
-  C.block(long(n1), 0, long(K + nray), long(n1)) = Jac * C1;
-  C.block(0, long(n1), long(n1), long(K + nray)) = (Jac * C1).transpose();
-  C.bottomRightCorner(long(K + nray), long(K + nray)) = C2 + Jac * C1 * Jac.transpose();
+  C.block(long(n1), 0, long(n2), long(n1)) = Jac * C1;
+  C.block(0, long(n1), long(n1), long(n2)) = (Jac * C1).transpose();
+  C.bottomRightCorner(long(n2), long(n2)) = C2 + Jac * C1 * Jac.transpose();
   c.theta = theta;
   c.covariance = C;
   c.residuals.push_back(res2);
@@ -975,15 +1258,26 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   auto se = [&](std::size_t i) { return std::sqrt(std::max(0.0, C(long(i), long(i)))); };
   for (std::size_t k = 0; k < ns; ++k) {
     c.population_rate_error.push_back(se(k));
-    c.stress_rate_error.push_back(se(ns + k));
+    const long b = long(ns + k), u = long(n1 + k);
+    c.stress_rate_error.push_back(std::sqrt(std::max(0.0, C(b, b) + C(u, u) + 2.0 * C(b, u))));
+    c.break_stress_rate.push_back(theta(b));
+    c.break_stress_rate_error.push_back(se(std::size_t(b)));
+    c.unloading_rate.push_back(theta(u));
+    c.unloading_rate_error.push_back(se(std::size_t(u)));
   }
   for (std::size_t k = 0; k < K; ++k)
-    c.stiffness_scale_error.push_back(se(n1 + k));
+    c.stiffness_scale_error.push_back(se(lin + k));
+  for (std::size_t k = 0; k < K; ++k)
+    c.pressure_rate_error.push_back(se(lin + K + k));
   {
     const double x = theta(long(2 * ns)), sx = se(2 * ns);
     c.c_s_error = sx / (x * x);
     c.c_s_lo = 1.0 / (x + z * sx);
     c.c_s_hi = x - z * sx > 0.0 ? 1.0 / (x - z * sx) : inf;
+    const double xS = theta(long(n1 + ns)), sS = se(n1 + ns);
+    c.c_S_error = sS / (xS * xS);
+    c.c_S_lo = 1.0 / (xS + z * sS);
+    c.c_S_hi = xS - z * sS > 0.0 ? 1.0 / (xS - z * sS) : inf;
     c.formation_coefficient_error = p.formation_coefficient * se(2 * ns + 1);
     c.formation_exponent_error = se(2 * ns + 2);
   }
@@ -993,7 +1287,7 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
       for (std::size_t r = 0; r < nray; ++r)
         for (std::size_t s = 0; s < nray; ++s)
           v += c.onset_rays[r](a, bb) * c.onset_rays[s](a, bb) *
-               C(long(n1 + K + r), long(n1 + K + s));
+               C(long(lin + 2 * K + r), long(lin + 2 * K + s));
       c.onset_error(a, bb) = std::sqrt(std::max(0.0, v));
     }
 
@@ -1046,8 +1340,8 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     for (const auto& r : runs)
       if (r.S[k].norm() > 0.0 && r.S_error[k].allFinite())
         best = std::min(best, r.S_error[k].norm() / r.S[k].norm());
-    const double g = theta(long(n1 + k)), sg = se(n1 + k);
-    c.noise_limited[k] = !(best <= o.noise_limit) || c.at_bound[n1 + k] || g - z * sg <= 0.0;
+    const double g = theta(long(lin + k)), sg = se(lin + k);
+    c.noise_limited[k] = !(best <= o.noise_limit) || c.at_bound[lin + k] || g - z * sg <= 0.0;
   }
   for (std::size_t j = 0; j < J; ++j)
     for (std::size_t k = 0; k < K; ++k) {
@@ -1085,6 +1379,15 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   rep << "  (chi2/dof > 1 scales that quantity's covariance; checks: chi2 per point)\n\n";
   rep << "  c_s = " << show(p.c_s, 5) << " +- " << show(c.c_s_error, 3) << "  ["
       << show(c.c_s_lo, 5) << ", " << show(c.c_s_hi, 5) << "]\n";
+  if (c.fit_stress_weissenberg)
+    rep << "  c_S = " << show(p.c_S, 5) << " +- " << show(c.c_S_error, 3) << "  ["
+        << show(c.c_S_lo, 5) << ", " << show(c.c_S_hi, 5)
+        << "]  (long-age stress loss gamma_dot_eq/c_S)\n";
+  else
+    rep << "  c_S = c_s (not fitted)\n";
+  rep << "  stage 2: " << (c.fit_unloading ? "unloading rates fitted" : "no unloading rates")
+      << ", " << c.iterations << " Levenberg-Marquardt iterations, " << c.unresolved_directions
+      << " parameter combinations not constrained by the data (singular value < 1e-8)\n";
   rep << "  formation nu = " << show(p.formation_coefficient, 5) << " (+- "
       << show(c.formation_coefficient_error, 3) << ") gamma_dot_eq^"
       << show(p.formation_exponent, 4) << " (+- " << show(c.formation_exponent_error, 3)
@@ -1093,26 +1396,29 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   for (int cc = 0; cc < 6; ++cc)
     rep << " " << show(p.onset_stress(comp_i[cc], comp_j[cc]), 4) << "+-"
         << show(c.onset_error(comp_i[cc], comp_j[cc]), 2);
-  rep << "\n\n  bin  ages              n (first run)  1/tau_g          1/tau_S          g_k      "
-         "            S chi2/pts  note\n";
+  rep << "\n\n  bin  ages              n (first run)  1/tau_g          1/tau_S breaks   "
+         "unloading u_k        g_k                   q_k                   S chi2/pts  note\n";
   for (std::size_t k = 0; k < K; ++k) {
-    std::ostringstream ages, rg, rs, g;
+    std::ostringstream ages, rg, rs, ru, g, qq;
     ages << "[" << show(part.lower(k), 3) << ", " << (k + 1 == K ? "inf" : show(part.upper(k), 3))
          << ")";
     if (k < ns) {
       rg << show(p.population_rate[k], 4) << "+-" << show(c.population_rate_error[k], 2);
-      rs << show(p.stress_rate[k], 4) << "+-" << show(c.stress_rate_error[k], 2);
+      rs << show(c.break_stress_rate[k], 4) << "+-" << show(c.break_stress_rate_error[k], 2);
+      ru << show(c.unloading_rate[k], 4) << "+-" << show(c.unloading_rate_error[k], 2);
     } else {
       rg << "gd/c_s";
-      rs << "gd/c_s";
+      rs << "-";
+      ru << (c.fit_stress_weissenberg ? "gd/c_S" : "gd/c_s");
     }
     g << show(p.stiffness_scale[k], 4) << "+-" << show(c.stiffness_scale_error[k], 2);
+    qq << show(p.pressure_rate_of(k), 4) << "+-" << show(c.pressure_rate_error[k], 2);
     rep << "  " << std::left << std::setw(5) << k << std::setw(18) << ages.str() << std::setw(15)
         << show(runs[0].n[k], 4) << std::setw(17) << rg.str() << std::setw(17) << rs.str()
-        << std::setw(22) << g.str() << std::setw(12)
-        << (bin_points[k] ? show(bin_chi2[k] / double(bin_points[k]), 3) : "-")
+        << std::setw(21) << ru.str() << std::setw(22) << g.str() << std::setw(22) << qq.str()
+        << std::setw(12) << (bin_points[k] ? show(bin_chi2[k] / double(bin_points[k]), 3) : "-")
         << (c.noise_limited[k] ? "noise-limited" : "")
-        << (c.at_bound[n1 + k] ? " (g = 0 bound)" : "") << std::right << "\n";
+        << (c.at_bound[lin + k] ? " (g = 0 bound)" : "") << std::right << "\n";
   }
   std::string limited;
   for (std::size_t k = 0; k < K; ++k)
@@ -1147,13 +1453,18 @@ Prediction predict(const Calibration& c, double shear_rate) {
   const Eigen::VectorXd v0 = f(c.theta);
   Eigen::MatrixXd Jac = Eigen::MatrixXd::Zero(v0.size(), c.theta.size());
   for (long i = 0; i < c.theta.size(); ++i) {
-    const double s = std::sqrt(std::max(0.0, c.covariance(i, i)));
+    double s = std::sqrt(std::max(0.0, c.covariance(i, i)));
     if (!(s > 0.0))
       continue;
+    // Rates (u_k, 1/c_S) poorly constrained by the data must not turn negative in the step.
+    const std::size_t q0 = 2 * c.short_bins + 3;
+    if (std::size_t(i) >= q0 && std::size_t(i) <= q0 + c.short_bins)
+      s = std::min(s, std::abs(c.theta(i)));
+    const double h = 1e-3 * s;
     Eigen::VectorXd tp = c.theta, tm = c.theta;
-    tp(i) += 1e-3 * s;
-    tm(i) -= 1e-3 * s;
-    Jac.col(i) = (f(tp) - f(tm)) / (2e-3 * s);
+    tp(i) += h;
+    tm(i) -= h;
+    Jac.col(i) = (f(tp) - f(tm)) / (2.0 * h);
   }
   const Eigen::MatrixXd cov = Jac * c.covariance * Jac.transpose();
   Prediction pr;
@@ -1187,6 +1498,63 @@ Prediction predict(const Calibration& c, double shear_rate) {
   return pr;
 }
 
+HeldOutCheck check_held_out(const Calibration& c, const CalibrationRun& run) {
+  const std::size_t K = c.parameters.bins();
+  if (!(run.partition == c.parameters.partition) || run.S.size() != K || run.S_error.size() != K)
+    throw InputError(run.source + ": age partition", run.partition.to_string(),
+                     "the partition of the calibration (" + c.parameters.partition.to_string() +
+                         ")");
+  const Prediction pr = predict(c, run.shear_rate);
+  HeldOutCheck h;
+  h.shear_rate = run.shear_rate;
+  Mat3 data = Mat3::Zero(), var = Mat3::Zero();
+  for (std::size_t k = 0; k < K; ++k) {
+    if (!(run.S[k].allFinite() && run.S_error[k].allFinite()))
+      continue;
+    data += run.S[k];
+    var += run.S_error[k].cwiseProduct(run.S_error[k]);
+    for (int cc = 0; cc < 6; ++cc) {
+      const int a = comp_i[cc], b = comp_j[cc];
+      const double v = 0.5 * (run.S[k](a, b) + run.S[k](b, a));
+      const double e = 0.5 * (run.S_error[k](a, b) + run.S_error[k](b, a));
+      if (!usable(v, e))
+        continue;
+      const double m = pr.value.S[k](a, b), em = pr.S_error[k](a, b);
+      h.spectrum_chi2 += (m - v) * (m - v) / (e * e + em * em);
+      ++h.spectrum_points;
+    }
+  }
+  // Errors of the total: the bins' errors combined as independent (as in the fit).
+  h.xz = pr.total(0, 2);
+  h.xz_data = 0.5 * (data(0, 2) + data(2, 0));
+  h.xz_sigma =
+      std::sqrt(pr.total_error(0, 2) * pr.total_error(0, 2) + 0.25 * (var(0, 2) + var(2, 0)));
+  h.pressure = pr.pressure;
+  h.pressure_data = -data.trace() / 3.0;
+  h.pressure_sigma =
+      std::sqrt(pr.pressure_error * pr.pressure_error + (var(0, 0) + var(1, 1) + var(2, 2)) / 9.0);
+  h.formation = pr.formation;
+  h.formation_data = run.formation;
+  h.formation_sigma = std::sqrt(pr.formation_error * pr.formation_error +
+                                run.formation_error * run.formation_error);
+  std::ostringstream o;
+  auto line = [&](const char* what, double m, double d, double sig) {
+    o << "    " << std::left << std::setw(16) << what << std::right << " predicted "
+      << std::setw(11) << show(m, 5) << "  data " << std::setw(11) << show(d, 5)
+      << "  combined error " << std::setw(10) << show(sig, 3) << "  (pred - data)/error "
+      << show((m - d) / sig, 3) << "\n";
+  };
+  o << "  held out: " << run.source << " (gamma_dot = " << show(run.shear_rate, 4) << ")\n";
+  line("total sigma_xz", h.xz, h.xz_data, h.xz_sigma);
+  line("pressure", h.pressure, h.pressure_data, h.pressure_sigma);
+  line("formation rate", h.formation, h.formation_data, h.formation_sigma);
+  o << "    spectrum S_k: chi2/points = " << show(h.spectrum_chi2, 4) << "/" << h.spectrum_points
+    << " = " << show(h.spectrum_chi2 / double(std::max<std::size_t>(h.spectrum_points, 1)), 3)
+    << " (data and prediction errors combined)\n";
+  h.report = o.str();
+  return h;
+}
+
 // ------------------------------------------------------------------------ law.prm
 
 std::string calibrated_prm(const Calibration& c) {
@@ -1208,13 +1576,24 @@ std::string calibrated_prm(const Calibration& c) {
   };
   const double pct = 100.0 * c.confidence;
   after("Population rates", "standard errors: " + list(c.population_rate_error));
+  after("Stress rates", "= loss through breaks b_k + unloading u_k (docs/theory.md 3.2): b = " +
+                            list(c.break_stress_rate) + " (+- " + list(c.break_stress_rate_error) +
+                            "), u = " + list(c.unloading_rate) + " (+- " +
+                            list(c.unloading_rate_error) +
+                            (c.fit_unloading ? ")" : "; not fitted)"));
   after("Stress rates", "standard errors: " + list(c.stress_rate_error));
   after("Long-age Weissenberg number", "standard error " + show(c.c_s_error, 3) + "; " +
                                            show(pct, 3) + "% interval [" + show(c.c_s_lo, 5) +
                                            ", " + show(c.c_s_hi, 5) + "]");
+  if (c.fit_stress_weissenberg)
+    after("Long-age stress Weissenberg number",
+          "standard error " + show(c.c_S_error, 3) + "; " + show(pct, 3) + "% interval [" +
+              show(c.c_S_lo, 5) + ", " + show(c.c_S_hi, 5) + "]");
   after("Perturbation population coefficient",
         "not calibrated: steady shear does not measure c_p, c_f (Eqs. 24-25)");
   after("Stiffness scales", "standard errors: " + list(c.stiffness_scale_error));
+  if (c.fit_pressure)
+    after("Collisional pressure rates", "standard errors: " + list(c.pressure_rate_error));
   {
     std::string limited;
     for (std::size_t k = 0; k < c.noise_limited.size(); ++k)

@@ -1,14 +1,17 @@
 // Calibration of the age-spectrum law from DEM run files (issue 5, `enduring fit RUN.h5 ...
 // -o law.prm`; docs/theory.md "Calibration").
 //
-// Two stages of weighted least squares, weights 1/sigma^2 from the run files' standard errors:
-//  1. rates, each directly against its measurement: the short-age breakage and stress-loss
-//     rates per bin (rate-independent: binary collisions, Fig. 1), 1/c_s from the long-age
-//     breakage rates of all runs (Eq. 23: 1/tau = gamma_dot_eq/c_s), and the formation rate
-//     nu = nu_1 gamma_dot^beta across shear rates (log-linear);
-//  2. given those rates, the law's steady spectrum in simple shear is linear in the per-bin
-//     stiffness scales g_k and the onset stress: the spectrum S_k of every run is fitted by
-//     non-negative least squares (Lawson-Hanson) with g_k >= 0 and a compressive onset stress.
+// Weighted least squares, weights 1/sigma^2 from the run files' standard errors:
+//  1. rates, each directly against its measurement: the short-age breakage rates and the
+//     stress lost through breaks per bin (rate-independent: binary collisions, Fig. 1), 1/c_s
+//     from the long-age breakage rates of all runs (Eq. 23: 1/tau = gamma_dot_eq/c_s), and the
+//     formation rate nu = nu_1 gamma_dot^beta across shear rates (log-linear);
+//  2. the spectrum S_k of every run, by variable projection: the stress-loss rate of a short
+//     bin is the measured loss through breaks plus a fitted unloading rate u_k >= 0 (contacts
+//     unload before they break), the long bins lose stress at gamma_dot_eq/c_S (c_S fitted);
+//     for given (u_k, c_S) the law's steady spectrum is linear in the per-bin stiffness scales
+//     g_k and the onset stress, fitted by non-negative least squares (Lawson-Hanson) with
+//     g_k >= 0 and a compressive onset; Levenberg-Marquardt over (ln u_k, ln 1/c_S) outside.
 // The parameter covariance is the weighted-LS covariance of each stage (scaled by chi2/dof when
 // that exceeds 1), with the uncertainty of stage 1 propagated into stage 2 by its Jacobian.
 //
@@ -65,6 +68,13 @@ struct CalibrationOptions {
   /// Short-age stress-loss rates: false, the measured 1/tau_S (stress leaving through breaks);
   /// true, 1/tau_S = 1/tau_g (Eq. 13's single relaxation time per age).
   bool stress_rate_from_population = false;
+  /// Short-age stress-loss rate = the rate above + a fitted unloading rate u_k >= 0 (false:
+  /// u_k = 0, the closure before the unloading rates).
+  bool fit_unloading = true;
+  /// Long bins lose stress at gamma_dot_eq/c_S with c_S fitted (false: c_S = c_s).
+  bool fit_stress_weissenberg = true;
+  /// Collisional pressure rates q_k >= 0 fitted with the stiffness scales (false: none).
+  bool fit_pressure = true;
 };
 
 /// Goodness of fit of one measured quantity.
@@ -78,18 +88,28 @@ struct Residual {
 
 struct Calibration {
   Parameters parameters; ///< the calibrated law (validated)
-  /// The fitted parameter vector: short population rates, short stress rates, 1/c_s,
-  /// ln nu_1, beta, stiffness scales g_k, onset ray weights t_r (onset = -sum t_r E_r).
+  /// The fitted parameter vector: short population rates, short stress-loss rates through
+  /// breaks b_k, 1/c_s, ln nu_1, beta (stage 1); short unloading rates u_k, 1/c_S, stiffness
+  /// scales g_k, collisional pressure rates q_k, onset ray weights t_r (onset = -sum t_r E_r)
+  /// (stage 2). The law's short stress rates are b_k + u_k.
   std::vector<std::string> names;
   Eigen::VectorXd theta;
   Eigen::MatrixXd covariance; ///< of theta (0 rows/columns: fixed, or at a bound)
   std::vector<bool> at_bound; ///< per theta entry: held at 0 by the non-negativity
   std::size_t short_bins = 0;
-  std::vector<Mat3> onset_rays; ///< E_r (positive semidefinite, flow frame)
+  bool fit_unloading = true, fit_stress_weissenberg = true, fit_pressure = true; ///< options
+  std::size_t iterations = 0;            ///< Levenberg-Marquardt iterations of stage 2
+  std::size_t unresolved_directions = 0; ///< stage-2 directions the data do not constrain
+  std::vector<Mat3> onset_rays;          ///< E_r (positive semidefinite, flow frame)
 
   // Standard errors in the units of law.prm.
+  /// stress_rate_error: of the law's total short stress rates b_k + u_k.
   std::vector<double> population_rate_error, stress_rate_error, stiffness_scale_error;
+  std::vector<double> pressure_rate_error;                        ///< q_k
+  std::vector<double> break_stress_rate, break_stress_rate_error; ///< b_k (measured)
+  std::vector<double> unloading_rate, unloading_rate_error;       ///< u_k (fitted)
   double c_s_error = 0.0, c_s_lo = 0.0, c_s_hi = 0.0; ///< interval from the one of 1/c_s
+  double c_S_error = 0.0, c_S_lo = 0.0, c_S_hi = 0.0; ///< the same for c_S (0: not fitted)
   double formation_coefficient_error = 0.0, formation_exponent_error = 0.0;
   Mat3 onset_error = Mat3::Zero();
 
@@ -145,8 +165,26 @@ Prediction predict(const Calibration& c, double shear_rate);
 Eigen::VectorXd nnls(const Eigen::MatrixXd& A, const Eigen::VectorXd& b);
 
 /// A measured run without noise: what a DEM run at this shear rate would give if the law were
-/// exact (the forward model of the calibration; tests and the report use it).
-CalibrationRun forward_run(const Parameters& p, double shear_rate);
+/// exact (the forward model of the calibration; tests and the report use it). unloading: the
+/// part u_k of each short stress rate that is not lost through breaks (empty: none), so the
+/// measured stress-loss rate through breaks is stress_rate_k - u_k; the long bins report their
+/// population rate as the loss through breaks.
+CalibrationRun forward_run(const Parameters& p, double shear_rate,
+                           const std::vector<double>& unloading = {});
+
+/// A run the calibration did not use, against the calibration's prediction at its shear rate:
+/// total sigma_xz, pressure and formation rate (difference over the combined standard error)
+/// and the spectrum's chi2 per point with the data and prediction errors combined.
+struct HeldOutCheck {
+  double shear_rate = 0.0;
+  double xz = 0.0, xz_data = 0.0, xz_sigma = 0.0; ///< prediction, data, combined error
+  double pressure = 0.0, pressure_data = 0.0, pressure_sigma = 0.0;
+  double formation = 0.0, formation_data = 0.0, formation_sigma = 0.0;
+  double spectrum_chi2 = 0.0;
+  std::size_t spectrum_points = 0;
+  std::string report;
+};
+HeldOutCheck check_held_out(const Calibration& c, const CalibrationRun& run);
 
 /// `enduring fit RUN.h5 [RUN.h5 ...] -o LAW.prm [options]`. Returns the exit code.
 int fit_main(const std::vector<std::string>& args);

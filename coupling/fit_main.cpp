@@ -1,6 +1,11 @@
 // `enduring fit RUN.h5 [RUN.h5 ...] -o LAW.prm [options]` (issue 5; docs/theory.md
 // "Calibration"): calibrates the age-spectrum law from DEM run files, writes LAW.prm (as
 // LAW.prm.part, renamed when complete) and prints the fit report.
+// Options: --long-age A, --stiffness isotropic|fabric, --objective-rate jaumann|green-naghdi,
+// --tangential-ratio X, --c-p X, --c-f X, --min-shear-rate X, --stress-rate measured|population,
+// --unloading fit|none, --stress-weissenberg fit|c_s, --collisional-pressure fit|none,
+// --check RUN.h5 (a held-out run: the
+// calibrated law's prediction against it), --quiet.
 #include "common/error.hpp"
 #include "common/hdf5.hpp"
 #include "coupling/fit.hpp"
@@ -29,7 +34,7 @@ double number(const std::string& key, const std::string& text) {
 
 int fit_main(const std::vector<std::string>& args) {
   try {
-    std::vector<std::string> files;
+    std::vector<std::string> files, checks;
     std::string output;
     CalibrationOptions o;
     bool quiet = false;
@@ -65,7 +70,24 @@ int fit_main(const std::vector<std::string>& args) {
         if (v != "measured" && v != "population")
           throw InputError(a, v, "measured or population");
         o.stress_rate_from_population = v == "population";
-      } else if (a == "--quiet")
+      } else if (a == "--unloading") {
+        const std::string v = value();
+        if (v != "fit" && v != "none")
+          throw InputError(a, v, "fit or none");
+        o.fit_unloading = v == "fit";
+      } else if (a == "--stress-weissenberg") {
+        const std::string v = value();
+        if (v != "fit" && v != "c_s")
+          throw InputError(a, v, "fit or c_s");
+        o.fit_stress_weissenberg = v == "fit";
+      } else if (a == "--collisional-pressure") {
+        const std::string v = value();
+        if (v != "fit" && v != "none")
+          throw InputError(a, v, "fit or none");
+        o.fit_pressure = v == "fit";
+      } else if (a == "--check")
+        checks.push_back(value());
+      else if (a == "--quiet")
         quiet = true;
       else if (!a.empty() && a[0] == '-')
         throw InputError(a, "", "an option of enduring fit (enduring fit --help)");
@@ -101,6 +123,11 @@ int fit_main(const std::vector<std::string>& args) {
     }
     if (!quiet)
       std::cout << c.report << "  wrote " << output << "\n";
+    for (const auto& f : checks) {
+      const HeldOutCheck h = check_held_out(c, read_calibration_run(f));
+      if (!quiet)
+        std::cout << h.report;
+    }
   } catch (const InputError& e) {
     std::cerr << "enduring fit: " << e.what() << "\n";
     return exit_bad_input;

@@ -156,6 +156,8 @@ void Parameters::validate() const {
           join(stress_rate), "one finite rate >= 0 per short bin (" + nshort + ")");
   require(std::isfinite(c_s) && c_s > 0.0, "Breakage/Long-age Weissenberg number", show(c_s),
           "a finite number > 0 (Eq. 23)");
+  require(std::isfinite(c_S) && c_S >= 0.0, "Breakage/Long-age stress Weissenberg number",
+          show(c_S), "'c_s' or a finite number > 0 (tau_S gamma_dot_eq = c_S in the long bins)");
   require(std::isfinite(shear_rate_min) && shear_rate_min >= 0.0, "Breakage/Minimum shear rate",
           show(shear_rate_min), "a finite number >= 0");
   require(std::isfinite(c_p) && c_p >= 0.0, "Breakage/Perturbation population coefficient",
@@ -165,6 +167,9 @@ void Parameters::validate() const {
   require(stiffness_scale.size() == K && finite_nonnegative(stiffness_scale),
           "Loading/Stiffness scales", join(stiffness_scale),
           "one finite scale >= 0 per bin (" + std::to_string(K) + " bins)");
+  require(pressure_rate.empty() || (pressure_rate.size() == K && finite_nonnegative(pressure_rate)),
+          "Loading/Collisional pressure rates", join(pressure_rate),
+          "empty (none) or one finite rate >= 0 per bin (" + std::to_string(K) + " bins)");
   require(std::isfinite(tangential_ratio) && tangential_ratio >= 0.0,
           "Loading/Tangential stiffness ratio", show(tangential_ratio), "a finite number >= 0");
   if (stiffness == StiffnessModel::fabric) {
@@ -222,10 +227,11 @@ Parameters Parameters::example() {
 bool Parameters::operator==(const Parameters& o) const {
   return partition == o.partition && long_bins == o.long_bins &&
          population_rate == o.population_rate && stress_rate == o.stress_rate && c_s == o.c_s &&
-         shear_rate_min == o.shear_rate_min && c_p == o.c_p && c_f == o.c_f &&
+         c_S == o.c_S && shear_rate_min == o.shear_rate_min && c_p == o.c_p && c_f == o.c_f &&
          stiffness == o.stiffness && stiffness_scale == o.stiffness_scale &&
-         tangential_ratio == o.tangential_ratio && fabric == o.fabric &&
-         formation_rest == o.formation_rest && formation_coefficient == o.formation_coefficient &&
+         tangential_ratio == o.tangential_ratio && pressure_rate == o.pressure_rate &&
+         fabric == o.fabric && formation_rest == o.formation_rest &&
+         formation_coefficient == o.formation_coefficient &&
          formation_exponent == o.formation_exponent && onset_stress == o.onset_stress &&
          objective_rate == o.objective_rate && tension_clamp == o.tension_clamp &&
          max_cohorts == o.max_cohorts;
@@ -369,8 +375,11 @@ bool project_compressive(Mat3& S, Mat6* dP) {
 Law::Law(Parameters p) : p_(std::move(p)) {
   p_.validate();
   stiffness_.resize(p_.bins());
-  for (std::size_t k = 0; k < p_.bins(); ++k)
+  for (std::size_t k = 0; k < p_.bins(); ++k) {
     upper_.push_back(p_.partition.upper(k));
+    pressure_.push_back(p_.pressure_rate_of(k));
+    any_pressure_ = any_pressure_ || pressure_.back() > 0.0;
+  }
   for (std::size_t k = 0; k < p_.bins(); ++k) {
     const double g = p_.stiffness_scale[k];
     if (p_.stiffness == StiffnessModel::isotropic) {
@@ -411,8 +420,9 @@ Law::RateIntegrals Law::integrate_rates(double a0, double a1, double gd, bool pe
 Law::RateIntegrals Law::integrate_rates(double a0, double a1, double gd, bool perturbed,
                                         std::size_t first) const {
   // Short bins: piecewise constant in age (the measured table). Long ages: gd/c_s (Eq. 23)
-  // plus, when perturbed, c_p/a for the population (Eq. 24) and c_l/a = (c_p - c_f)/a for the
-  // stress (Eqs. 24-25), integrated exactly: int c/a da = c ln(a1/a0).
+  // for the population, gd/c_S for the stress (c_S = c_s unless set) plus, when perturbed, c_p/a
+  // for the population (Eq. 24) and c_l/a = (c_p - c_f)/a for the stress (Eqs. 24-25), integrated
+  // exactly: int c/a da = c ln(a1/a0).
   RateIntegrals r;
   const std::size_t ns = p_.short_bins();
   double a = a0;
@@ -425,8 +435,9 @@ Law::RateIntegrals Law::integrate_rates(double a0, double a1, double gd, bool pe
   if (a < a1) {
     const double length = a1 - a;
     r.population += gd / p_.c_s * length;
-    r.stress += gd / p_.c_s * length;
-    r.d_population = r.d_stress = length / p_.c_s;
+    r.stress += gd / p_.c_S_value() * length;
+    r.d_population = length / p_.c_s;
+    r.d_stress = length / p_.c_S_value();
     if (perturbed) {
       const double log_ratio = log1p_small(length / a);
       r.population += p_.c_p * log_ratio;
@@ -458,6 +469,26 @@ const Mat6& Law::newborn_stiffness(double dt, Mat6& scratch) const {
   return scratch;
 }
 
+double Law::mean_pressure_rate(double a0, double a1, std::size_t first) const {
+  double q = 0.0;
+  for (std::size_t k = first; k < p_.bins() && p_.partition.lower(k) < a1; ++k) {
+    const double lo = std::max(a0, p_.partition.lower(k)), hi = std::min(a1, p_.partition.upper(k));
+    q += (hi - lo) / (a1 - a0) * pressure_[k];
+  }
+  return q;
+}
+
+double Law::newborn_pressure_rate(double dt) const {
+  if (dt <= p_.partition.upper(0))
+    return pressure_[0];
+  double q = 0.0;
+  for (std::size_t k = 0; k < p_.bins() && p_.partition.lower(k) < dt; ++k) {
+    const double lo = p_.partition.lower(k), hi = std::min(dt, p_.partition.upper(k));
+    q += ((dt - lo) * (dt - lo) - (dt - hi) * (dt - hi)) / (dt * dt) * pressure_[k];
+  }
+  return q;
+}
+
 bool Law::rates_age_independent(std::size_t bin, bool perturbed) const {
   return bin < p_.short_bins() || !perturbed || (p_.c_p == 0.0 && p_.c_f == 0.0);
 }
@@ -485,11 +516,12 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
 
   // Relaxation factors of one step at integrated rates (l_g, l_S). Exact for constant rates:
   // S' = -r_S S + n0 e^{-r_g t} Pi gives S1 = e^{-l_S} S0 + n0 dt psi Pi, psi = e^{-l_S}
-  // phi(l_g - l_S). Cohorts that stay inside a bin with age-independent rates share them.
-  // No default member initializers: the per-bin array is not cleared every step, only the
-  // ready flags are.
+  // phi(l_g - l_S) = (e^{-l_S} - e^{-l_g})/(l_g - l_S), evaluated as e^{-l_g} phi(l_S - l_g)
+  // when l_S > l_g (fast unloading: e^{-l_S} phi(l_g - l_S) would be 0 * inf). Cohorts that
+  // stay inside a bin with age-independent rates share them. No default member initializers:
+  // the per-bin array is not cleared every step, only the ready flags are.
   struct Factors {
-    double decay, survive, psi, phi, x, d_stress, d_population;
+    double decay, survive, psi, dpsi_dS, dpsi_dg, d_stress, d_population;
   };
   auto factors_of = [&](const RateIntegrals& r) {
     Factors f;
@@ -497,9 +529,16 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     f.d_population = r.d_population;
     f.decay = exp_neg(r.stress);
     f.survive = exp_neg(r.population);
-    f.x = r.population - r.stress;
-    f.phi = phi(f.x);
-    f.psi = f.decay * f.phi;
+    const double x = r.population - r.stress;
+    const bool direct = x >= 0.0;
+    const double e = direct ? f.decay : f.survive, y = direct ? x : -x, ph = phi(y);
+    f.psi = e * ph;
+    if (tangent) { // d psi / d l_S and d psi / d l_g
+      const double d = dphi(y);
+      const double own = -e * (ph + d), other = e * d;
+      f.dpsi_dS = direct ? own : other;
+      f.dpsi_dg = direct ? other : own;
+    }
     return f;
   };
   std::array<Factors, max_bins> shared;
@@ -524,7 +563,12 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
       local = factors_of(integrate_rates(c.age, c.age + dt, gd, perturbed, k));
     }
     const Mat6& G = inside ? stiffness_[k] : mean_stiffness(c.age, c.age + dt, k, scratch);
-    const Vec6 load = G * local_stretching(c.R, D1); // Pi / n = G : D in the cohort frame
+    // Pi / n = G : D - q gamma_dot_eq I in the cohort frame (I is frame-independent)
+    Vec6 load = G * local_stretching(c.R, D1);
+    const double q =
+        !any_pressure_ ? 0.0 : (inside ? pressure_[k] : mean_pressure_rate(c.age, c.age + dt, k));
+    if (q > 0.0)
+      load.head<3>().array() -= q * gd;
     const Mat3 S0 = c.S;
     const double n0 = c.n;
     c.S = f->decay * S0 + (n0 * dt * f->psi) * mandel::mat(load);
@@ -538,10 +582,10 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     if (clamp)
       project_compressive(c.S, tangent ? &dP : nullptr);
     if (tangent) {
-      const double d = dphi(f->x);
-      const double dpsi_dS = -f->decay * (f->phi + d), dpsi_dg = f->decay * d;
-      const Vec6 per_gd = -f->decay * f->d_stress * mandel::vec(S0) +
-                          n0 * dt * (dpsi_dS * f->d_stress + dpsi_dg * f->d_population) * load;
+      Vec6 per_gd = -f->decay * f->d_stress * mandel::vec(S0) +
+                    n0 * dt * (f->dpsi_dS * f->d_stress + f->dpsi_dg * f->d_population) * load;
+      if (q > 0.0)
+        per_gd.head<3>().array() -= n0 * dt * f->psi * q;
       Mat6 dS = per_gd * dgd_dD.transpose() +
                 (n0 * dt * f->psi) * G * mandel::rotation(Mat3(Q1 * R0).transpose());
       if (clamp)
@@ -564,7 +608,10 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     c.age_hi = dt;
     const Mat3& frame = s.flow_frame; // at mid-step, like L
     const Mat6& G = newborn_stiffness(dt, scratch);
-    const Vec6 load = G * local_stretching(frame, D);
+    Vec6 load = G * local_stretching(frame, D);
+    const double q = any_pressure_ ? newborn_pressure_rate(dt) : 0.0;
+    if (q > 0.0)
+      load.head<3>().array() -= q * gd;
     const Mat3 per_contact = force_decay * gd * p_.onset_stress + 0.5 * dt * mandel::mat(load);
     c.S = c.n * per_contact;
     c.R = Q2 * frame;
@@ -574,9 +621,11 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
       const double dnu = p_.formation_coefficient * p_.formation_exponent *
                          (gd > 0.0 ? std::pow(gd, p_.formation_exponent - 1.0) : 0.0);
       const double dn = dt * survive * (dnu - nu * half.d_population);
-      const Vec6 per_gd = dn * mandel::vec(per_contact) +
-                          c.n * force_decay * (1.0 - gd * (half.d_stress - half.d_population)) *
-                              mandel::vec(p_.onset_stress);
+      Vec6 per_gd = dn * mandel::vec(per_contact) +
+                    c.n * force_decay * (1.0 - gd * (half.d_stress - half.d_population)) *
+                        mandel::vec(p_.onset_stress);
+      if (q > 0.0)
+        per_gd.head<3>().array() -= 0.5 * c.n * dt * q;
       Mat6 dS =
           per_gd * dgd_dD.transpose() + (0.5 * c.n * dt) * G * mandel::rotation(frame.transpose());
       if (p_.tension_clamp)

@@ -54,16 +54,23 @@ struct Parameters {
   std::vector<double> population_rate; ///< 1/tau_g,k of each short bin [1/time]
   std::vector<double> stress_rate;     ///< 1/tau_S,k of each short bin [1/time]
   double c_s = 2.0;                    ///< long-age Weissenberg number, tau gamma_dot_eq = c_s
-  double shear_rate_min = 1e-6;        ///< gamma_dot_min in gamma_dot_eq [1/time]
-  double c_p = 0.0;                    ///< Eq. 24: 1/tau_g = c_p/a under perturbation
-  double c_f = 0.0;                    ///< Eq. 25: force change c_f/a under perturbation
+  /// Long-age stress Weissenberg number: the long bins lose stress at gamma_dot_eq/c_S (their
+  /// contacts unload before they break, docs/theory.md 3.2); 0: c_S = c_s (Eq. 23 for both).
+  double c_S = 0.0;
+  double shear_rate_min = 1e-6; ///< gamma_dot_min in gamma_dot_eq [1/time]
+  double c_p = 0.0;             ///< Eq. 24: 1/tau_g = c_p/a under perturbation
+  double c_f = 0.0;             ///< Eq. 25: force change c_f/a under perturbation
 
   StiffnessModel stiffness = StiffnessModel::isotropic;
   /// Per bin: isotropic, the per-contact shear modulus G_k (G = 2 G_k I_sym); fabric, the
   /// per-contact normal stiffness scale g_k = k_n d^2 of the fabric estimate.
   std::vector<double> stiffness_scale;
   double tangential_ratio = 0.0; ///< fabric: k_t/k_n
-  std::vector<Fabric> fabric;    ///< fabric: one per bin, flow frame
+  /// Per bin (empty: none), q_k >= 0: collisional pressure loading, a contact of bin k gains
+  /// the isotropic stress -q_k gamma_dot_eq I per unit time (approach velocities from the
+  /// velocity fluctuations, ~ gamma_dot d, isotropic: docs/theory.md 3.3).
+  std::vector<double> pressure_rate;
+  std::vector<Fabric> fabric; ///< fabric: one per bin, flow frame
 
   double formation_rest = 0.0;        ///< formation rate nu = nu_0 + nu_1 gamma_dot_eq^beta
   double formation_coefficient = 0.0; ///< nu_1
@@ -77,7 +84,11 @@ struct Parameters {
 
   std::size_t bins() const { return partition.size(); }
   std::size_t short_bins() const { return bins() - long_bins; }
-  double c_l() const { return c_p - c_f; } ///< Eq. 28's exponent
+  double c_l() const { return c_p - c_f; }                   ///< Eq. 28's exponent
+  double c_S_value() const { return c_S > 0.0 ? c_S : c_s; } ///< c_S, or c_s when unset
+  double pressure_rate_of(std::size_t k) const {
+    return pressure_rate.empty() ? 0.0 : pressure_rate[k];
+  }
   double formation_rate(double gamma_dot_eq) const;
 
   /// Throws InputError naming the law.prm key, the value and what is allowed.
@@ -158,6 +169,9 @@ private:
   const Mat6& mean_stiffness(double a0, double a1, std::size_t first, Mat6& scratch) const;
   /// The same for the newborn cohort, weighted by how long each age is held in the step.
   const Mat6& newborn_stiffness(double dt, Mat6& scratch) const;
+  /// The same two averages for the collisional pressure rates q_k.
+  double mean_pressure_rate(double a0, double a1, std::size_t first) const;
+  double newborn_pressure_rate(double dt) const;
   void merge(State& s, bool perturbed) const;
 
   /// Bin of age a (inline: the hot loop's lookup). upper_[k] is bin k's upper edge.
@@ -168,7 +182,8 @@ private:
 
   Parameters p_;
   std::vector<Mat6> stiffness_;
-  std::vector<double> upper_;
+  std::vector<double> upper_, pressure_;
+  bool any_pressure_ = false;
 };
 
 /// gamma_dot_eq = sqrt(2 D:D + gamma_dot_min^2) (Eq. 23, regularized).

@@ -90,12 +90,14 @@ std::vector<Entry> entries(const Parameters& p) {
       {"Breakage", "Population rates", list(p.population_rate)},
       {"Breakage", "Stress rates", list(p.stress_rate)},
       {"Breakage", "Long-age Weissenberg number", number(p.c_s)},
+      {"Breakage", "Long-age stress Weissenberg number", p.c_S > 0.0 ? number(p.c_S) : "c_s"},
       {"Breakage", "Minimum shear rate", number(p.shear_rate_min)},
       {"Breakage", "Perturbation population coefficient", number(p.c_p)},
       {"Breakage", "Perturbation force coefficient", number(p.c_f)},
       {"Loading", "Stiffness model", to_string(p.stiffness)},
       {"Loading", "Stiffness scales", list(p.stiffness_scale)},
       {"Loading", "Tangential stiffness ratio", number(p.tangential_ratio)},
+      {"Loading", "Collisional pressure rates", list(p.pressure_rate)},
       {"Loading", "Fabric nn", nn},
       {"Loading", "Fabric nnnn", nnnn},
       {"Formation", "Rate at rest", number(p.formation_rest)},
@@ -134,6 +136,10 @@ void declare(params::Registry& r) {
             "1/tau_S,k of each short bin [1/time], the measured stress-loss rates.");
   r.declare("Long-age Weissenberg number", value("Long-age Weissenberg number"),
             Patterns::Double(0.0), "c_s of Eq. 23, tau gamma_dot_eq = c_s [-], > 0.");
+  r.declare("Long-age stress Weissenberg number", value("Long-age stress Weissenberg number"),
+            Patterns::Anything(),
+            "c_S: the long bins lose stress at gamma_dot_eq/c_S (population: gamma_dot_eq/c_s); "
+            "'c_s' (the same rate as the population, Eq. 23) or a number > 0 [-].");
   r.declare("Minimum shear rate", value("Minimum shear rate"), Patterns::Double(0.0),
             "gamma_dot_min in gamma_dot_eq = sqrt(2 D:D + gamma_dot_min^2) [1/time].");
   r.declare("Perturbation population coefficient", value("Perturbation population coefficient"),
@@ -149,6 +155,10 @@ void declare(params::Registry& r) {
             "g_k, one per bin [stress * volume per contact]: the calibrated stiffness scale.");
   r.declare("Tangential stiffness ratio", value("Tangential stiffness ratio"),
             Patterns::Double(0.0), "alpha = k_t/k_n of the fabric model [-].");
+  r.declare("Collisional pressure rates", value("Collisional pressure rates"),
+            Patterns::List(Patterns::Double(0.0), 0, 1000, ","),
+            "q_k, empty (none) or one per bin [stress * volume per contact]: a contact of bin k "
+            "gains the isotropic stress -q_k gamma_dot_eq I per unit time (collisions).");
   r.declare("Fabric nn", value("Fabric nn"), Patterns::Anything(),
             "'isotropic' or, per bin, <n n> as xx, yy, zz, yz, xz, xy in the flow frame (x flow, "
             "y vorticity, z gradient); bins separated by ';'.");
@@ -187,12 +197,26 @@ Parameters read(const params::Registry& r, const std::string& prefix) {
   p.population_rate = parse_list(get("Breakage/Population rates"), "Breakage/Population rates");
   p.stress_rate = parse_list(get("Breakage/Stress rates"), "Breakage/Stress rates");
   p.c_s = real("Breakage/Long-age Weissenberg number");
+  {
+    const std::string key = "Breakage/Long-age stress Weissenberg number", v = get(key);
+    if (v != "c_s") {
+      char* end = nullptr;
+      p.c_S = std::strtod(v.c_str(), &end);
+      if (v.empty() || *end != '\0' || !std::isfinite(p.c_S) || !(p.c_S > 0.0))
+        throw InputError(key, v, "'c_s' or a finite number > 0");
+    }
+  }
   p.shear_rate_min = real("Breakage/Minimum shear rate");
   p.c_p = real("Breakage/Perturbation population coefficient");
   p.c_f = real("Breakage/Perturbation force coefficient");
   p.stiffness = stiffness_model_from_string(get("Loading/Stiffness model"));
   p.stiffness_scale = parse_list(get("Loading/Stiffness scales"), "Loading/Stiffness scales");
   p.tangential_ratio = real("Loading/Tangential stiffness ratio");
+  {
+    const std::string v = get("Loading/Collisional pressure rates");
+    if (v.find_first_not_of(" \t") != std::string::npos)
+      p.pressure_rate = parse_list(v, "Loading/Collisional pressure rates");
+  }
   const std::string nn = get("Loading/Fabric nn"), nnnn = get("Loading/Fabric nnnn");
   if ((nn == "isotropic") != (nnnn == "isotropic"))
     throw InputError("Loading/Fabric nnnn", nnnn,

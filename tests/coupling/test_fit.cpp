@@ -44,14 +44,22 @@ Fabric weighted_fabric(double compression_weight) {
 }
 
 /// The known law of the round trips: the standard partition (long ages from 1), binary-collision
-/// rates, c_s = 1.5, nu = 10 gd^0.8, a compression-heavy fabric growing with age and an onset
-/// stress in the cone of the fit's onset rays. Chosen so that every bin's steady stress is
-/// compressive at the test rates (the tension clamp stays inactive).
+/// rates, c_s = 1.5 and a faster long-age stress loss c_S = 1, nu = 10 gd^0.8, a
+/// compression-heavy fabric growing with age, collisional pressure rates in the young bins and an
+/// onset stress in the cone of the fit's onset rays. 90% of each short stress rate is unloading
+/// (truth_unloading), 10% leaves through breaks (what the synthetic run files measure). Chosen so
+/// that every bin's steady stress is compressive at the test rates (the tension clamp stays
+/// inactive).
+std::vector<double> truth_unloading() {
+  return {2.7, 81.0, 126.0, 40.5, 8.1, 2.25, 0.81};
+}
+
 Parameters truth() {
   Parameters p = Parameters::example();
   p.population_rate = {2.0, 80.0, 150.0, 40.0, 8.0, 2.0, 0.8};
   p.stress_rate = {3.0, 90.0, 140.0, 45.0, 9.0, 2.5, 0.9};
   p.c_s = 1.5;
+  p.c_S = 1.0;
   p.c_p = p.c_f = 0.0;
   p.stiffness = StiffnessModel::fabric;
   p.tangential_ratio = 0.2;
@@ -61,6 +69,9 @@ Parameters truth() {
   p.stiffness_scale.clear();
   for (std::size_t k = 0; k < p.bins(); ++k)
     p.stiffness_scale.push_back(0.02 * (1.0 + 0.1 * double(k)));
+  p.pressure_rate.assign(p.bins(), 0.0);
+  for (std::size_t k = 0; k < 5; ++k)
+    p.pressure_rate[k] = 0.01 * (1.0 + 0.5 * double(k));
   p.formation_rest = 0.0;
   p.formation_coefficient = 10.0;
   p.formation_exponent = 0.8;
@@ -127,13 +138,16 @@ TEST(Steady, CalibratedLawRunThroughLawReproducesTheFittedSpectrum) {
   // counted in the bin of its mean age (docs/theory.md 3.7); with rate jumps of ~1/time across
   // slots of 0.5-2 time units this moves contacts between neighbouring bins and changes their
   // survival by a few percent, independently of dt (the same to 3 digits at dt = 1e-4 and
-  // 5e-4). Tolerances: the total stress within 3%, every bin carrying >= 2% of it within 10%.
+  // 5e-4). Tolerances: the total stress within 3%, every bin carrying >= 2% of it within 15%
+  // (measured: 12.4% in bin 8, [2, 3), the first long bin: its contacts lose stress at
+  // gd/c_S = 2 but the merged cohorts straddling its lower edge age at the rates of their mean
+  // age; below 10% elsewhere).
   // Against the data it was fitted to: the total within 3% plus 1.96 of its standard error.
   const Parameters p = truth();
   std::mt19937_64 rng(7);
   std::vector<CalibrationRun> runs;
   for (double g : {0.5, 1.0, 2.0}) {
-    CalibrationRun r = forward_run(p, g);
+    CalibrationRun r = forward_run(p, g, truth_unloading());
     runs.push_back(noisy(r, rng));
   }
   const Calibration c = calibrate(runs);
@@ -170,7 +184,7 @@ TEST(Steady, CalibratedLawRunThroughLawReproducesTheFittedSpectrum) {
   for (std::size_t k = 0; k < q.bins(); ++k) {
     const double rel = (mean.S[k] - s.S[k]).norm() / s.S[k].norm();
     if (s.S[k].norm() >= 0.02 * total.norm()) {
-      EXPECT_LT(rel, 0.10) << "bin " << k;
+      EXPECT_LT(rel, k == 8 ? 0.15 : 0.10) << "bin " << k;
     }
   }
   // The normal stress difference is not zero: the cohorts turn with the material (Jaumann).
@@ -193,6 +207,8 @@ TEST(Steady, OneIsotropicCohortGivesTheJaumannMaxwellClosedForm) {
   p.fabric.assign(2, Fabric{});
   p.onset_stress.setZero();
   p.c_s = 2.0;
+  p.c_S = 0.0; // one rate for population and stress, no collisional pressure
+  p.pressure_rate.clear();
   const double gd = 1.0, nu = p.formation_rate(gd);
   const SteadySpectrum s = steady_spectrum(p, gd);
   // For ages a in [1, inf) only: S = int_1^inf p(a) * (stress per contact) ... computed here by
@@ -260,7 +276,7 @@ TEST(Calibration, NoiseFreeDataGiveBackTheLaw) {
   const Parameters p = truth();
   std::vector<CalibrationRun> runs;
   for (double gd : {0.5, 1.0, 2.0}) {
-    CalibrationRun r = forward_run(p, gd);
+    CalibrationRun r = forward_run(p, gd, truth_unloading());
     std::mt19937_64 rng(1);
     const CalibrationRun with_errors = noisy(r, rng);
     r.S_error = with_errors.S_error;
@@ -272,13 +288,24 @@ TEST(Calibration, NoiseFreeDataGiveBackTheLaw) {
   }
   const Calibration c = calibrate(runs);
   const Parameters& q = c.parameters;
+  std::printf("noise-free: %zu Levenberg-Marquardt iterations, spectrum chi2 %.3g\n", c.iterations,
+              c.residuals[4].chi2);
   EXPECT_EQ(q.long_bins, p.long_bins);
   EXPECT_NEAR(q.c_s, p.c_s, 1e-9 * p.c_s);
+  // The closure's fitted rates: unloading u_k (the stress loss the breaks do not carry), the
+  // long-age stress Weissenberg number c_S and the collisional pressure rates q_k.
+  EXPECT_NEAR(q.c_S, p.c_S, 1e-6 * p.c_S);
+  for (std::size_t k = 0; k < p.short_bins(); ++k)
+    EXPECT_NEAR(c.unloading_rate[k], truth_unloading()[k], 1e-6 * truth_unloading()[k])
+        << "bin " << k;
+  ASSERT_EQ(q.pressure_rate.size(), p.bins());
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    EXPECT_NEAR(q.pressure_rate[k], p.pressure_rate[k], 1e-6 * p.pressure_rate[0]) << "bin " << k;
   EXPECT_NEAR(q.formation_coefficient, p.formation_coefficient, 1e-9 * p.formation_coefficient);
   EXPECT_NEAR(q.formation_exponent, p.formation_exponent, 1e-9);
   for (std::size_t k = 0; k < p.short_bins(); ++k) {
     EXPECT_NEAR(q.population_rate[k], p.population_rate[k], 1e-9 * p.population_rate[k]);
-    EXPECT_NEAR(q.stress_rate[k], p.stress_rate[k], 1e-9 * p.stress_rate[k]);
+    EXPECT_NEAR(q.stress_rate[k], p.stress_rate[k], 1e-6 * p.stress_rate[k]); // b_k + u_k
   }
   for (std::size_t k = 0; k < p.bins(); ++k)
     EXPECT_NEAR(q.stiffness_scale[k], p.stiffness_scale[k], 1e-6 * p.stiffness_scale[k])
@@ -294,6 +321,44 @@ TEST(Calibration, NoiseFreeDataGiveBackTheLaw) {
   EXPECT_NEAR(back.c_s, q.c_s, 1e-12 * q.c_s);
   EXPECT_EQ(back.stiffness_scale.size(), q.stiffness_scale.size());
   EXPECT_NE(calibrated_prm(c).find("# standard error"), std::string::npos);
+  EXPECT_EQ(back.c_S, q.c_S);
+  EXPECT_EQ(back.pressure_rate.size(), q.pressure_rate.size());
+}
+
+TEST(Calibration, TheClosureBeforeUnloadingCannotFitDataWithUnloading) {
+  // Negative control: the same data (stress-loss rates through breaks 10% of the stress rates,
+  // errors 0.3-3%) fitted with the old closure (u_k = 0, c_S = c_s, no collisional pressure)
+  // leave residuals far above their errors, and with u_k alone (no q_k, c_S = c_s) still above;
+  // the full closure fits them to round-off (previous test). chi2/dof of the spectrum must
+  // exceed 10 for the old closure: the exact fit has chi2/dof < 1e-10.
+  const Parameters p = truth();
+  std::vector<CalibrationRun> runs;
+  std::mt19937_64 rng(1);
+  for (double gd : {0.5, 1.0, 2.0}) {
+    CalibrationRun r = forward_run(p, gd, truth_unloading());
+    const CalibrationRun with_errors = noisy(r, rng);
+    r.S_error = with_errors.S_error;
+    r.hazard_error = with_errors.hazard_error;
+    r.stress_rate_error = with_errors.stress_rate_error;
+    r.formation_error = with_errors.formation_error;
+    runs.push_back(r);
+  }
+  CalibrationOptions old;
+  old.fit_unloading = old.fit_stress_weissenberg = old.fit_pressure = false;
+  const Calibration c = calibrate(runs, old);
+  CalibrationOptions unloading_only = old;
+  unloading_only.fit_unloading = true;
+  const Calibration u = calibrate(runs, unloading_only);
+  const Calibration full = calibrate(runs);
+  auto per_dof = [](const Calibration& x) { return x.residuals[4].per_dof(); };
+  std::printf("spectrum chi2/dof: old closure %.3g, unloading only %.3g, full closure %.3g\n",
+              per_dof(c), per_dof(u), per_dof(full));
+  EXPECT_EQ(c.residuals[4].quantity.rfind("stress spectrum", 0), 0u);
+  EXPECT_GT(per_dof(c), 10.0);
+  EXPECT_GT(per_dof(u), 2.0);
+  EXPECT_LT(per_dof(full), 1e-10);
+  EXPECT_TRUE(c.parameters.pressure_rate.empty());
+  EXPECT_EQ(c.parameters.c_S, 0.0);
 }
 
 TEST(Calibration, IntervalsCoverTheTruthAndPredictAHeldOutRate) {
@@ -304,8 +369,8 @@ TEST(Calibration, IntervalsCoverTheTruthAndPredictAHeldOutRate) {
   const Parameters p = truth();
   std::vector<CalibrationRun> exact;
   for (double gd : {0.5, 1.0, 2.0})
-    exact.push_back(forward_run(p, gd));
-  const CalibrationRun held_exact = forward_run(p, 4.0);
+    exact.push_back(forward_run(p, gd, truth_unloading()));
+  const CalibrationRun held_exact = forward_run(p, 4.0, truth_unloading());
   std::mt19937_64 rng(20261214);
   const int sets = 100;
   int cover_cs = 0, cover_nu = 0, cover_beta = 0, cover_all = 0, count_all = 0;
@@ -314,7 +379,7 @@ TEST(Calibration, IntervalsCoverTheTruthAndPredictAHeldOutRate) {
   // The stiffness scales the design resolves, decided before the trials from the errors the
   // noise-free fit states (< 20% relative); the others (ages < 0.1, where the onset stress
   // dominates, and the sparse last bins) are noise-limited and reported as such.
-  std::vector<std::size_t> resolved;
+  std::vector<std::size_t> resolved, resolved_u, resolved_q;
   {
     std::vector<CalibrationRun> runs = exact;
     std::mt19937_64 r0(1);
@@ -327,6 +392,12 @@ TEST(Calibration, IntervalsCoverTheTruthAndPredictAHeldOutRate) {
       r.formation_error = e.formation_error;
     }
     const Calibration c0 = calibrate(runs);
+    for (std::size_t k = 0; k < p.short_bins(); ++k)
+      if (c0.unloading_rate_error[k] < 0.2 * truth_unloading()[k])
+        resolved_u.push_back(k);
+    for (std::size_t k = 0; k < p.bins(); ++k)
+      if (p.pressure_rate[k] > 0.0 && c0.pressure_rate_error[k] < 0.2 * p.pressure_rate[k])
+        resolved_q.push_back(k);
     for (std::size_t k = 0; k < p.bins(); ++k) {
       if (c0.stiffness_scale_error[k] < 0.2 * p.stiffness_scale[k])
         resolved.push_back(k);
@@ -336,7 +407,10 @@ TEST(Calibration, IntervalsCoverTheTruthAndPredictAHeldOutRate) {
       }
     }
     ASSERT_GE(resolved.size(), 8u);
+    ASSERT_GE(resolved_u.size(), 3u);
+    ASSERT_GE(resolved_q.size(), 1u);
   }
+  int cover_cS = 0, group_u = 0, group_q = 0;
   int held_xz = 0, held_p = 0, held_nu = 0, wrong_xz = 0;
   const std::size_t probe_scale = 8; // [2, 3): well measured
   for (int s = 0; s < sets; ++s) {
@@ -346,6 +420,11 @@ TEST(Calibration, IntervalsCoverTheTruthAndPredictAHeldOutRate) {
     const Calibration c = calibrate(runs);
     const Parameters& q = c.parameters;
     cover_cs += q.c_s >= 0.0 && p.c_s >= c.c_s_lo && p.c_s <= c.c_s_hi;
+    cover_cS += p.c_S >= c.c_S_lo && p.c_S <= c.c_S_hi;
+    for (std::size_t k : resolved_u)
+      group_u += covers(truth_unloading()[k], c.unloading_rate[k], c.unloading_rate_error[k]);
+    for (std::size_t k : resolved_q)
+      group_q += covers(p.pressure_rate[k], q.pressure_rate[k], c.pressure_rate_error[k]);
     cover_nu +=
         covers(p.formation_coefficient, q.formation_coefficient, c.formation_coefficient_error);
     cover_beta += covers(p.formation_exponent, q.formation_exponent, c.formation_exponent_error);
@@ -394,6 +473,21 @@ TEST(Calibration, IntervalsCoverTheTruthAndPredictAHeldOutRate) {
   }
   for (std::size_t k : resolved)
     std::printf("coverage g_%zu: %d\n", k, per_bin[k]);
+  const double cov_u = double(group_u) / (double(resolved_u.size()) * sets);
+  const double cov_q = double(group_q) / (double(resolved_q.size()) * sets);
+  for (std::size_t k : resolved_u)
+    std::printf("resolved u_%zu ", k);
+  for (std::size_t k : resolved_q)
+    std::printf("resolved q_%zu ", k);
+  std::printf("\nclosure: c_S %d of %d; unloading rates u_k (%zu resolved bins) %.3f; collisional "
+              "pressure rates q_k (%zu resolved bins) %.3f\n",
+              cover_cS, sets, resolved_u.size(), cov_u, resolved_q.size(), cov_q);
+  // Pooled over n = 100 x bins intervals (not independent within a data set): binomial sd at
+  // p = 0.95 is 0.022/sqrt(bins) or less; 0.88-0.99 is > 3 sd below and ~1.8 sd above for one bin.
+  EXPECT_GE(cov_u, 0.88);
+  EXPECT_LE(cov_u, 0.99);
+  EXPECT_GE(cov_q, 0.88);
+  EXPECT_LE(cov_q, 0.99);
   cover_all = group[0] + group[1] + group[2] + group[3];
   const double all = double(cover_all) / count_all;
   std::printf("pooled coverage by group: 1/tau_g %.3f, 1/tau_S %.3f, resolved g_k %.3f, onset "
@@ -406,8 +500,8 @@ TEST(Calibration, IntervalsCoverTheTruthAndPredictAHeldOutRate) {
               "formation exponent + 0.2: pressure %d\n",
               sets, cover_cs, cover_nu, cover_beta, cover_rate, cover_scale, cover_onset, all,
               count_all, held_xz, held_p, held_nu, wrong_xz);
-  for (int v : {cover_cs, cover_nu, cover_beta, cover_rate, cover_scale, cover_onset, held_xz,
-                held_p, held_nu}) {
+  for (int v : {cover_cs, cover_cS, cover_nu, cover_beta, cover_rate, cover_scale, cover_onset,
+                held_xz, held_p, held_nu}) {
     EXPECT_GE(v, 88);
     EXPECT_LE(v, 99);
   }
@@ -479,7 +573,7 @@ TEST(FitMain, MissingDatasetsAreNamedInOneLineAndNothingIsOverwritten) {
 TEST(FitMain, RunsThatCannotBeCombinedAreRefused) {
   const Parameters p = truth();
   std::mt19937_64 rng(3);
-  CalibrationRun a = noisy(forward_run(p, 1.0), rng);
+  CalibrationRun a = noisy(forward_run(p, 1.0, truth_unloading()), rng);
   CalibrationRun b = a;
   b.partition = AgePartition({0.01, 0.1, 1, 2, 4, 8, 16});
   EXPECT_THROW(calibrate({a, b}), InputError);
@@ -499,7 +593,7 @@ TEST(FitMain, WritesLawPrmThatPointReads) {
   // model's values with stated errors), end to end through fit_main.
   const Parameters p = truth();
   std::mt19937_64 rng(5);
-  const CalibrationRun r = noisy(forward_run(p, 1.0), rng);
+  const CalibrationRun r = noisy(forward_run(p, 1.0, truth_unloading()), rng);
   const std::string path = ::testing::TempDir() + "fit_full.h5";
   {
     h5::File f = h5::File::create(path);

@@ -58,6 +58,67 @@ TEST(Relaxation, ConstantRatesWithLoadingAreExactForAnyStep) {
   }
 }
 
+TEST(Relaxation, CollisionalPressureAndFastUnloadingAreExactForAnyStep) {
+  // The loading -q gamma_dot_eq I of a short bin adds to 2 G D (no spin, gamma_dot_eq constant):
+  // S = e^{-rs t} S0 + n0 (2 G D - q gd I)(e^{-rs t} - e^{-rg t})/(rg - rs). Also with a stress
+  // rate 1e5 times the population rate (a bin in local equilibrium: e^{-rs dt} underflows, the
+  // step's loading factor must not become 0 * inf).
+  const double rg = 0.3, G = 1.5, n0 = 2.0, q = 0.8;
+  const Mat3 L = (Mat3() << 0.2, 0.05, 0.0, 0.05, -0.1, 0.03, 0.0, 0.03, -0.1).finished();
+  for (double rs : {0.7, 3e4}) {
+    Parameters p = single_bin(rg, rs, G);
+    p.pressure_rate = {q};
+    p.shear_rate_min = 0.0;
+    const Law law(p);
+    const double gd = equivalent_shear_rate(sym(L), 0.0);
+    for (double dt : {1e-3, 0.1, 1.0, 10.0}) {
+      State s = law.initial_state();
+      law.add_cohort(s, n0, 0.0, stressed);
+      const double t = advance(law, s, L, dt, 10.0, false);
+      const Mat3 load = 2.0 * G * L - q * gd * Mat3::Identity();
+      const Mat3 exact = std::exp(-rs * t) * stressed +
+                         n0 * (std::exp(-rs * t) - std::exp(-rg * t)) / (rg - rs) * load;
+      const double e = relative(law.stress(s), exact);
+      std::printf("collisional pressure, rs %g, dt %g: relative error %.2e\n", rs, dt, e);
+      EXPECT_LT(e, 1e-12) << "rs " << rs << " dt " << dt;
+    }
+  }
+}
+
+TEST(Relaxation, LongAgeStressWeissenbergNumberIsExactForAnyStep) {
+  // A long-age cohort (one long bin from age 1) under a stretching without spin: population at
+  // gd/c_s, stress at gd/c_S (c_S != c_s), constant rates: the closed form above with
+  // rg = gd/c_s, rs = gd/c_S. With c_S unset (0) the stress follows gd/c_s.
+  const double G = 0.7, n0 = 1.5, c_s = 2.0;
+  const Mat3 L = (Mat3() << 0.3, 0.0, 0.1, 0.0, -0.1, 0.0, 0.1, 0.0, -0.2).finished();
+  for (double c_S : {0.5, 0.0}) {
+    Parameters p = single_bin(0.0, 0.0, G);
+    p.partition = AgePartition({1.0});
+    p.long_bins = 1;
+    p.shear_rate_min = 0.0;
+    p.c_s = c_s;
+    p.c_S = c_S;
+    p.stiffness_scale = {G, G};
+    p.fabric = {Fabric{}, Fabric{}};
+    const Law law(p);
+    const double gd = equivalent_shear_rate(sym(L), 0.0), rg = gd / c_s;
+    const double rs = gd / (c_S > 0.0 ? c_S : c_s);
+    for (double dt : {1e-3, 0.1, 1.0, 10.0}) {
+      State s = law.initial_state();
+      law.add_cohort(s, n0, 2.0, stressed);
+      const double t = advance(law, s, L, dt, 10.0, false);
+      const Mat3 exact =
+          std::exp(-rs * t) * stressed +
+          2.0 * G * n0 * L *
+              (std::abs(rg - rs) > 0.0 ? (std::exp(-rs * t) - std::exp(-rg * t)) / (rg - rs)
+                                       : t * std::exp(-rs * t));
+      const double e = relative(law.stress(s), exact);
+      std::printf("long-age c_S %g, dt %g: relative error %.2e\n", c_S, dt, e);
+      EXPECT_LT(e, 1e-12) << "c_S " << c_S << " dt " << dt;
+    }
+  }
+}
+
 TEST(Relaxation, SlowRatesGivePerCohortPowerLawForAnyStep) {
   // A long-age cohort of age a_s at the stop, perturbed, gamma_dot_min = 0: 1/tau_g = c_p/a and
   // 1/tau_S = (c_p - c_f)/a (Eqs. 24-25), so S = S_s (a_s/(a_s + t))^{c_l}, n ~ (...)^{c_p}.
@@ -301,6 +362,31 @@ TEST(Tangent, MatchesFiniteDifferences) {
       const Mat6 fd = finite_difference_tangent(law, start, L, dt, perturbed);
       const double e = (exact - fd).norm() / exact.norm();
       std::printf("tangent dt %.3f perturbed %d: |C - C_fd|/|C| = %.2e\n", dt, perturbed, e);
+      EXPECT_LT(e, 1e-6) << dt << " " << perturbed;
+    }
+}
+
+TEST(Tangent, MatchesFiniteDifferencesWithTheUnloadingClosure) {
+  // The same with a long-age stress Weissenberg number c_S != c_s (the long bins' d r_S/d gd
+  // differs from d r_g/d gd), collisional pressure rates (loading through gamma_dot_eq) and a
+  // short bin with fast unloading.
+  Parameters p = full_law();
+  p.tension_clamp = false;
+  p.c_S = 0.7 * p.c_s;
+  p.pressure_rate.assign(p.bins(), 0.0);
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    p.pressure_rate[k] = 0.05 * double(k % 4);
+  p.stress_rate[3] = 500.0;
+  const Law law(p);
+  const State start = stressed_state(law);
+  const Mat3 L = shear(0.2) + (Mat3() << 0.02, 0, 0, 0, -0.01, 0.01, 0, -0.01, -0.01).finished();
+  for (bool perturbed : {false, true})
+    for (double dt : {1e-3, 0.05}) {
+      const Mat6 exact = law.tangent(start, L, dt, perturbed);
+      const Mat6 fd = finite_difference_tangent(law, start, L, dt, perturbed);
+      const double e = (exact - fd).norm() / exact.norm();
+      std::printf("tangent (c_S, q_k) dt %.3f perturbed %d: |C - C_fd|/|C| = %.2e\n", dt, perturbed,
+                  e);
       EXPECT_LT(e, 1e-6) << dt << " " << perturbed;
     }
 }

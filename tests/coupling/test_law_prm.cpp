@@ -61,6 +61,15 @@ TEST(LawPrm, RoundTripKeepsEveryParameter) {
   const Parameters back = parse(to_prm(p));
   EXPECT_TRUE(back == p);
   EXPECT_TRUE(parse(to_prm(Parameters::example())) == Parameters::example());
+  // The unloading closure's keys: c_S and the collisional pressure rates (defaults: c_S = c_s
+  // written as "c_s", no pressure rates).
+  EXPECT_NE(to_prm(p).find("Long-age stress Weissenberg number = c_s"), std::string::npos);
+  p.c_S = 0.37;
+  p.pressure_rate.assign(p.bins(), 0.0);
+  p.pressure_rate[2] = 12.5;
+  const Parameters closure = parse(to_prm(p));
+  EXPECT_TRUE(closure == p);
+  EXPECT_EQ(closure.c_S_value(), 0.37);
 }
 
 TEST(LawPrm, BadEntriesGiveOneLineInputErrors) {
@@ -87,6 +96,17 @@ TEST(LawPrm, BadEntriesGiveOneLineInputErrors) {
   EXPECT_NE(
       error_of("subsection Age partition\n set Long age bins = 16\nend\n").find("Long age bins"),
       std::string::npos);
+  for (const char* v : {"0", "-1", "cs", "1e999"}) {
+    const std::string cS = error_of(std::string("subsection Breakage\n set Long-age stress "
+                                                "Weissenberg number = ") +
+                                    v + "\nend\n");
+    EXPECT_NE(cS.find("'Breakage/Long-age stress Weissenberg number'"), std::string::npos) << cS;
+    EXPECT_EQ(cS.find('\n'), std::string::npos);
+  }
+  const std::string q =
+      error_of("subsection Loading\n set Collisional pressure rates = 1, 2\nend\n");
+  EXPECT_NE(q.find("Collisional pressure rates"), std::string::npos) << q;
+  EXPECT_NE(q.find("16 bins"), std::string::npos) << q;
 }
 
 TEST(Point, SteadyShearThenStopKeepsTheLongAgeStress) {
