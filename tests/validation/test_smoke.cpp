@@ -50,6 +50,9 @@ Outcome run_variant(const std::string& name, bool flip, bool drop) {
   o.values["tail_exponential_z"] = tail_exponential_z(out);
   o.values["stagnation_minus_compression_z"] = stagnation_minus_compression_z(out);
   o.values["rate_difference"] = rate_difference(out);
+  const Measurement d = dashpot_shear_stress(out);
+  o.values["dashpot_shear_stress"] = d;
+  o.values["dashpot_shear_stress_z"] = {d.value / d.error, 0.0};
   for (const auto& c : read_criteria(fs::path(g_source) / "smoke_criteria.txt")) {
     const auto it = o.values.find(c.name);
     if (it == o.values.end() || !meets(c, it->second))

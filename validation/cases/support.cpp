@@ -120,6 +120,17 @@ SharedRun shared_dem_run(const CaseContext& ctx, const std::string& name, const 
   return r;
 }
 
+Measurement dashpot_shear_stress(const std::string& file) {
+  const RawBlocks r = read_raw_blocks(file, {"S_dashpot", "sample_volume"});
+  const std::size_t s = r.offsets[0], bins = r.sizes[0] / 9, v = r.offsets[1];
+  return jackknife(r.blocks, [&](const std::vector<double>& x) {
+    double xz = 0.0;
+    for (std::size_t k = 0; k < bins; ++k) // row-major 3x3 per bin: xz = 2, zx = 6
+      xz += 0.5 * (x[s + 9 * k + 2] + x[s + 9 * k + 6]);
+    return xz / x[v];
+  });
+}
+
 Measurement jackknife(const std::vector<std::vector<double>>& blocks,
                       const std::function<double(const std::vector<double>&)>& f) {
   std::vector<double> total(blocks.empty() ? 0 : blocks.front().size(), 0.0);

@@ -67,6 +67,14 @@ struct LineFit {
 LineFit fit_line(const std::vector<double>& x, const std::vector<double>& y,
                  const std::vector<double>& err);
 
+/// The normal dashpots' share of the steady shear stress, sigma^d_xz (symmetric part, all ages:
+/// /age_statistics/raw/S_dashpot over the sampled volume-time), with its block jackknife error.
+/// In steady shear a contact approaches while it lies in the compressive quadrant and separates
+/// in the extensional one, so its dashpot adds a small positive shear stress; a dashpot that
+/// misses the streaming part of the relative velocity opposes the streaming motion instead,
+/// sigma^d_xz ~ -eta gamma_dot (the smoke suite's negative control).
+Measurement dashpot_shear_stress(const std::string& file);
+
 /// Whether m meets c (the runner's rule, validation/cli/validate.cpp, for tests).
 bool meets(const Criterion& c, const Measurement& m);
 
