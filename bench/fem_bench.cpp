@@ -11,10 +11,13 @@
 //   - 2-rank speed-up at >= 1e5 degrees of freedom (Q2 on 32 x 16 refined 3 times: 131841
 //     dofs), with the law, the same steps on 1 and on 2 MPI ranks (mpirun -np 2 of this
 //     program); with --maxwell also with the built-in Maxwell material (G = tau = 1, free-slip
-//     bottom; the law is cheap, so solver-dominated). KNOWN PROBLEM: that Maxwell case fails
-//     at 131841 dofs (AMG-preconditioned GMRES diverges in the first steps, residual ~1e22-1e45),
-//     with a no-slip and with a free-slip bottom, while the law runs on the same mesh; not
-//     yet understood, hence off by default.
+//     bottom; the law is cheap, so solver-dominated; it diverged in its first step before
+//     Newton's predictor, see CouetteCell::Impl::predictor_constraints);
+//   - per rank and phase the CPU seconds of a step (StepReport::cpu: material, rest of the
+//     assembly, AMG setup, Krylov, total; CLOCK_THREAD_CPUTIME_ID) and the owned points: the
+//     balance and the CPU-time speed-up (1-rank total over the slowest rank's total), which
+//     unlike the wall clock hardly depends on other load (MPI waits count as CPU time since
+//     Open MPI polls, so a descheduled partner inflates the 2-rank figure: a lower bound).
 //
 // The parent process does not initialise MPI: it runs each part as a child (`fem_bench --part
 // ...`, under mpirun for 2 ranks), collects the children's `key: value` lines, and prints
@@ -61,6 +64,13 @@ public:
   MaterialResponse step(MaterialState& s, const Mat3& L, double dt, bool perturbed) const override {
     const auto t0 = Clock::now();
     MaterialResponse r = m_->step(s, L, dt, perturbed);
+    seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+    return r;
+  }
+  MaterialResponse step(MaterialState& s, const Mat3& L, double dt, bool perturbed,
+                        TangentColumns columns) const override {
+    const auto t0 = Clock::now();
+    MaterialResponse r = m_->step(s, L, dt, perturbed, columns);
     seconds += std::chrono::duration<double>(Clock::now() - t0).count();
     return r;
   }
@@ -116,6 +126,12 @@ void run_case(const std::string& tag, const std::string& material_name, unsigned
   for (unsigned n = 0; n < warmup; ++n)
     cell.step();
   std::vector<double> seconds, law_share, solver_share, newton, linear;
+  const auto ranks = dealii::Utilities::MPI::n_mpi_processes(comm);
+  // Per rank and phase (StepReport::cpu, then the owned points), one value per timed step.
+  constexpr unsigned phases = 6;
+  const char* phase_names[phases] = {"cpu_material", "cpu_assembly", "cpu_amg_setup",
+                                     "cpu_krylov",   "cpu_total",    "points"};
+  std::vector<std::vector<double>> cpu(ranks * phases);
   for (unsigned n = 0; n < steps; ++n) {
     MPI_Barrier(comm);
     timed->seconds = 0.0;
@@ -128,11 +144,16 @@ void run_case(const std::string& tag, const std::string& material_name, unsigned
     solver_share.push_back(s.linear_seconds / wall);
     newton.push_back(s.newton_iterations);
     linear.push_back(double(s.linear_iterations) / std::max(1u, s.newton_iterations));
+    const double mine[phases] = {s.cpu.material, s.cpu.assembly, s.cpu.amg_setup,
+                                 s.cpu.krylov,   s.cpu.total,    double(s.local_points)};
+    std::vector<double> all(ranks * phases);
+    MPI_Gather(mine, phases, MPI_DOUBLE, all.data(), phases, MPI_DOUBLE, 0, comm);
+    for (unsigned k = 0; k < all.size(); ++k)
+      cpu[k].push_back(all[k]);
   }
   const StateMemory memory = cell.state_memory();
   if (!root)
     return;
-  const auto ranks = dealii::Utilities::MPI::n_mpi_processes(comm);
   std::cout << std::setprecision(5) << tag << "_ranks: " << ranks << "\n"
             << tag << "_dofs: " << cell.n_dofs() << "\n"
             << tag << "_cells: " << cell.n_active_cells() << "\n"
@@ -147,6 +168,12 @@ void run_case(const std::string& tag, const std::string& material_name, unsigned
             << tag << "_points: " << memory.points << "\n";
   if (const auto* a = dynamic_cast<const AgeSpectrumMaterial*>(material.get()))
     std::cout << tag << "_shared_bytes_per_rank: " << a->shared_bytes() << "\n";
+  // CPU seconds per step of each rank by phase (medians over the timed steps): judges the
+  // parallel efficiency independently of the machine's load.
+  for (unsigned rank = 0; rank < ranks; ++rank)
+    for (unsigned ph = 0; ph < phases; ++ph)
+      std::cout << tag << "_" << phase_names[ph] << "_rank" << rank << ": "
+                << median(cpu[rank * phases + ph]) << "\n";
   std::cout << std::flush;
 }
 
@@ -220,6 +247,13 @@ int orchestrate(unsigned steps, unsigned warmup, bool skip_speedup, bool with_ma
       v[tag + "_solver_share"] = one[tag + "_solver_share"];
       v[tag + "_linear_1"] = one[tag + "_linear_per_solve"];
       v[tag + "_linear_2"] = two[tag + "_linear_per_solve"];
+      for (const char* phase : {"material", "assembly", "amg_setup", "krylov", "total"}) {
+        const std::string key = tag + "_cpu_" + phase;
+        v[key + "_1"] = one[key + "_rank0"];
+        v[key + "_2"] = std::max(two[key + "_rank0"], two[key + "_rank1"]);
+      }
+      v[tag + "_points_2_min"] = std::min(two[tag + "_points_rank0"], two[tag + "_points_rank1"]);
+      v[tag + "_points_2_max"] = std::max(two[tag + "_points_rank0"], two[tag + "_points_rank1"]);
     }
   std::cout << "load average after " << load_average() << "\n";
   std::cout << std::setprecision(4);
@@ -248,6 +282,17 @@ int orchestrate(unsigned steps, unsigned warmup, bool skip_speedup, bool with_ma
                 << "\n"
                 << "fem_" << material
                 << "_two_rank_speedup: " << v[tag + "_seconds_1"] / v[tag + "_seconds_2"] << "\n";
+      // CPU seconds per step by phase, "1 rank / slowest of 2 ranks".
+      for (const char* phase : {"material", "assembly", "amg_setup", "krylov", "total"}) {
+        const std::string key = tag + "_cpu_" + phase;
+        std::cout << "fem_" << material << "_cpu_" << phase << "_1_vs_2_ranks: " << v[key + "_1"]
+                  << " " << v[key + "_2"] << "\n";
+      }
+      std::cout << "fem_" << material
+                << "_two_rank_cpu_speedup: " << v[tag + "_cpu_total_1"] / v[tag + "_cpu_total_2"]
+                << "\n"
+                << "fem_" << material << "_points_per_rank_min_max: " << v[tag + "_points_2_min"]
+                << " " << v[tag + "_points_2_max"] << "\n";
     }
   return 0;
 }
@@ -256,7 +301,8 @@ int orchestrate(unsigned steps, unsigned warmup, bool skip_speedup, bool with_ma
 
 int main(int argc, char** argv) {
   std::string part;
-  unsigned steps = 3, warmup = 0; // 0: the parts' defaults
+  unsigned steps = 3, warmup = 0;   // 0: the parts' defaults
+  unsigned speedup_refinements = 3; // --speedup-refinements N (studies at smaller sizes)
   bool skip_speedup = false, with_maxwell = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -266,14 +312,16 @@ int main(int argc, char** argv) {
       steps = static_cast<unsigned>(std::max(1, std::atoi(argv[++i])));
     else if (a == "--warmup" && i + 1 < argc)
       warmup = static_cast<unsigned>(std::max(1, std::atoi(argv[++i])));
+    else if (a == "--speedup-refinements" && i + 1 < argc)
+      speedup_refinements = static_cast<unsigned>(std::max(0, std::atoi(argv[++i])));
     else if (a == "--maxwell")
       with_maxwell = true;
     else if (a == "--no-speedup")
       skip_speedup = true;
     else {
       std::cerr << "usage: fem_bench [--steps N] [--warmup N] [--no-speedup] [--maxwell]   "
-                   "(enduring bench "
-                   "fem)\n";
+                   "(enduring bench fem); one part: fem_bench --part refine0|refine1|refine2|"
+                   "speedup_law|speedup_maxwell [--speedup-refinements N] [--steps N]\n";
       return 2;
     }
   }
@@ -285,7 +333,7 @@ int main(int argc, char** argv) {
       run_case(part, "law", 16, 8, static_cast<unsigned>(std::stoi(part.substr(6))),
                warmup ? warmup : 25, steps);
     else if (part == "speedup_law" || part == "speedup_maxwell")
-      run_case(part, part.substr(8), 32, 16, 3, warmup ? warmup : 1, steps,
+      run_case(part, part.substr(8), 32, 16, speedup_refinements, warmup ? warmup : 1, steps,
                part == "speedup_maxwell" ? BottomWall::free_slip : BottomWall::no_slip);
     else {
       std::cerr << "fem_bench: unknown part " << part << "\n";

@@ -107,6 +107,11 @@ std::unique_ptr<MaterialState> AgeSpectrumMaterial::create_state() const {
 
 MaterialResponse AgeSpectrumMaterial::step(MaterialState& state, const Mat3& L, double dt,
                                            bool perturbed) const {
+  return step(state, L, dt, perturbed, all_tangent_columns);
+}
+
+MaterialResponse AgeSpectrumMaterial::step(MaterialState& state, const Mat3& L, double dt,
+                                           bool perturbed, TangentColumns columns) const {
   auto& s = static_cast<AgeSpectrumState&>(state);
   law::Mat6 dsigma_dD;
   law::State& trial = scratch_.trial;
@@ -128,6 +133,8 @@ MaterialResponse AgeSpectrumMaterial::step(MaterialState& state, const Mat3& L, 
   const double h = 1e-8 / dt; // spin increment: rotation angle 1e-8 over the step
   for (int k = 0; k < 3; ++k)
     for (int l = k + 1; l < 3; ++l) {
+      if (!(columns & ((1u << (3 * k + l)) | (1u << (3 * l + k)))))
+        continue;
       Mat3 A = Mat3::Zero(); // W -> W + h A with A = E_kl - E_lk, D unchanged
       A(k, l) = 1.0;
       A(l, k) = -1.0;

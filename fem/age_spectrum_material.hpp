@@ -33,6 +33,10 @@ public:
   std::unique_ptr<MaterialState> create_state() const override;
   MaterialResponse step(MaterialState& state, const Mat3& L, double dt,
                         bool perturbed) const override;
+  /// d sigma / d D comes whole from the law; d sigma / d W costs one more law step per spin
+  /// direction, done only for the directions (k, l) that `columns` needs (L_kl or L_lk).
+  MaterialResponse step(MaterialState& state, const Mat3& L, double dt, bool perturbed,
+                        TangentColumns columns) const override;
   /// In place on the committed state: one law step, no tangent.
   Mat3 advance(MaterialState& state, const Mat3& L, double dt, bool perturbed) const override;
   std::string describe() const override;

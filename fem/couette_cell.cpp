@@ -32,6 +32,7 @@
 #include <fstream>
 #include <limits>
 #include <stdexcept>
+#include <time.h>
 
 namespace enduring::fem {
 
@@ -45,12 +46,21 @@ constexpr types::boundary_id inner_wall = 0, outer_wall = 1, bottom_wall = 2;
 // Component (row or column) index of the 9x9 tangent for the local basis (r, theta, z) =
 // (0, 1, 2).
 constexpr int rt = 3 * 0 + 1, tr = 3 * 1 + 0, tz = 3 * 1 + 2;
+// The tangent columns the cell uses: d sigma / d L_theta_r and d sigma / d L_theta_z.
+constexpr TangentColumns couette_columns = (1u << tr) | (1u << tz);
 
 struct PointData {
   std::unique_ptr<MaterialState> state;
 };
 
 using CellIt = Triangulation<2>::cell_iterator;
+
+// CPU seconds of the calling thread (the phases of StepReport::cpu).
+double cpu_seconds() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 // The velocity gradient the material sees (fem/README.md): in the co-rotating local basis
 // (e_r, e_theta, e_z) only L_theta_r = r d(u/r)/dr and L_theta_z = du/dz are non-zero.
@@ -78,10 +88,19 @@ struct CouetteCell::Impl {
   PETScWrappers::MPI::SparseMatrix matrix;
   PETScWrappers::MPI::Vector u, u_old, rhs; // owned
   PETScWrappers::MPI::Vector u_ghost, u_old_ghost;
+  std::unique_ptr<PETScWrappers::PreconditionBoomerAMG> amg; // solve()
   CellDataStorage<CellIt, PointData> states, wall_states;
   FullMatrix<double> stress_projection; // quadrature values -> DGQ(p-1) coefficients
   OuterWall outer;
   double t = 0.0, angle = 0.0, velocity_scale = 0.0;
+  // The size of the forces in the last assembly: the l2 norm of the residual's terms summed
+  // without cancellation (sum_q |f_q phi_i| w per cell and dof, squared and summed over the
+  // cells). The linear solver's absolute tolerance is relative to it.
+  double force_scale = 0.0;
+  // The smallest d sigma_rtheta / d L_theta_r of the last tangent pass over this rank's
+  // points and where it is (the failure messages report it: a negative one makes the
+  // Jacobian indefinite).
+  double min_tangent = 0.0, min_tangent_r = 0.0;
   std::uint64_t steps_taken = 0;
   StepReport report;
   std::vector<std::pair<double, std::string>> pvd_records;
@@ -273,13 +292,22 @@ struct CouetteCell::Impl {
   // Assembles the residual R(u) of
   //   int rho (u - u_old)/dt v r + int [sigma_rtheta (dv/dr - v/r) + sigma_thetaz dv/dz] r
   //   - int_{inner wall} t_theta v r dz = 0
-  // (per radian) and, if with_matrix (a Newton iteration), its Jacobian from the consistent
-  // tangent, writing the trial state at every quadrature point; without the matrix (the
-  // converged velocity) every point advances and commits (Material::advance). Returns the
-  // reaction sum_{wall dofs} R_i of the volume terms (the torque per radian over R_i).
-  double assemble_system(double dt, bool perturbed, double mean_torque, bool with_matrix) {
-    if (with_matrix)
+  // (per radian) into rhs = -R and, in a tangent pass (a Newton iteration), its Jacobian from
+  // the consistent tangent, writing the trial state at every quadrature point; a residual pass
+  // writes the trials without tangent and matrix (Newton's convergence check); a commit pass
+  // (the converged velocity) advances and commits every point (Material::advance). Returns
+  // the reaction sum_{wall dofs} R_i of the volume terms (the torque per radian over R_i).
+  enum class Pass { tangent, residual, commit };
+  double assemble_system(double dt, bool perturbed, double mean_torque, Pass pass,
+                         const AffineConstraints<double>& constraints,
+                         StepReport::CpuSeconds& cpu) {
+    const bool with_matrix = pass == Pass::tangent;
+    const double cpu_start = cpu_seconds();
+    double cpu_material = 0.0;
+    if (with_matrix) {
       matrix = 0;
+      min_tangent = std::numeric_limits<double>::infinity();
+    }
     rhs = 0;
     u_ghost = u;
     u_old_ghost = u_old;
@@ -294,9 +322,11 @@ struct CouetteCell::Impl {
     std::vector<double> uq(nq), uoldq(nq);
     std::vector<Tensor<1, 2>> gq(nq);
     std::vector<double> B0(n), B1(n);
+    std::vector<double> s_rt(nq), s_tz(nq), c00(nq), c01(nq), c10(nq), c11(nq);
     const double traction =
         mean_torque / (2.0 * units::pi * p.inner_radius * p.inner_radius * p.height);
-    double reaction = 0.0;
+    double reaction = 0.0, force_squares = 0.0;
+    Vector<double> Fe(n); // |terms| of Re
     for (const auto& cell : dof.active_cell_iterators()) {
       if (!cell->is_locally_owned())
         continue;
@@ -305,37 +335,55 @@ struct CouetteCell::Impl {
       fv.get_function_gradients(u_ghost, gq);
       fv.get_function_values(u_old_ghost, uoldq);
       const auto data = states.get_data(cell);
+      // The material at the cell's points (timed apart from the assembly).
+      const double cpu_cell = cpu_seconds();
+      for (unsigned q = 0; q < nq; ++q) {
+        const Mat3 L = local_velocity_gradient(uq[q], gq[q], fv.quadrature_point(q)[0]);
+        if (with_matrix) {
+          const MaterialResponse m =
+              material->step(*data[q]->state, L, dt, perturbed, couette_columns);
+          s_rt[q] = m.stress(0, 1);
+          s_tz[q] = m.stress(1, 2);
+          c00[q] = m.tangent(rt, tr);
+          c01[q] = m.tangent(rt, tz);
+          c10[q] = m.tangent(tz, tr);
+          c11[q] = m.tangent(tz, tz);
+          if (!(c00[q] >= min_tangent)) {
+            min_tangent = c00[q];
+            min_tangent_r = fv.quadrature_point(q)[0];
+          }
+        } else if (pass == Pass::residual) {
+          const MaterialResponse m = material->step(*data[q]->state, L, dt, perturbed, 0);
+          s_rt[q] = m.stress(0, 1);
+          s_tz[q] = m.stress(1, 2);
+        } else {
+          const Mat3 stress = material->advance(*data[q]->state, L, dt, perturbed);
+          s_rt[q] = stress(0, 1);
+          s_tz[q] = stress(1, 2);
+        }
+      }
+      cpu_material += cpu_seconds() - cpu_cell;
       Ke = 0;
       Re = 0;
+      Fe = 0;
       for (unsigned q = 0; q < nq; ++q) {
         const double r = fv.quadrature_point(q)[0], w = fv.JxW(q) * r;
-        const Mat3 L = local_velocity_gradient(uq[q], gq[q], r);
-        Mat3 stress;
-        double c00 = 0.0, c01 = 0.0, c10 = 0.0, c11 = 0.0;
-        if (with_matrix) {
-          const MaterialResponse m = material->step(*data[q]->state, L, dt, perturbed);
-          stress = m.stress;
-          c00 = m.tangent(rt, tr);
-          c01 = m.tangent(rt, tz);
-          c10 = m.tangent(tz, tr);
-          c11 = m.tangent(tz, tz);
-        } else {
-          stress = material->advance(*data[q]->state, L, dt, perturbed);
-        }
-        const double s_rt = stress(0, 1), s_tz = stress(1, 2);
         const double inertia = p.density * (uq[q] - uoldq[q]) / dt;
         for (unsigned i = 0; i < n; ++i) {
           B0[i] = fv.shape_grad(i, q)[0] - fv.shape_value(i, q) / r;
           B1[i] = fv.shape_grad(i, q)[1];
         }
         for (unsigned i = 0; i < n; ++i) {
-          Re(i) += (inertia * fv.shape_value(i, q) + s_rt * B0[i] + s_tz * B1[i]) * w;
+          Re(i) += (inertia * fv.shape_value(i, q) + s_rt[q] * B0[i] + s_tz[q] * B1[i]) * w;
+          Fe(i) += (std::abs(inertia * fv.shape_value(i, q)) + std::abs(s_rt[q] * B0[i]) +
+                    std::abs(s_tz[q] * B1[i])) *
+                   w;
           if (with_matrix)
             for (unsigned j = 0; j < n; ++j)
-              Ke(i, j) +=
-                  (p.density / dt * fv.shape_value(i, q) * fv.shape_value(j, q) +
-                   B0[i] * (c00 * B0[j] + c01 * B1[j]) + B1[i] * (c10 * B0[j] + c11 * B1[j])) *
-                  w;
+              Ke(i, j) += (p.density / dt * fv.shape_value(i, q) * fv.shape_value(j, q) +
+                           B0[i] * (c00[q] * B0[j] + c01[q] * B1[j]) +
+                           B1[i] * (c10[q] * B0[j] + c11[q] * B1[j])) *
+                          w;
         }
       }
       cell->get_dof_indices(idx);
@@ -347,47 +395,107 @@ struct CouetteCell::Impl {
           if (cell->face(f)->at_boundary() && cell->face(f)->boundary_id() == inner_wall) {
             ffv.reinit(cell, f);
             for (unsigned q = 0; q < face_quad.size(); ++q)
-              for (unsigned i = 0; i < n; ++i)
-                Re(i) -= traction * ffv.shape_value(i, q) * p.inner_radius * ffv.JxW(q);
+              for (unsigned i = 0; i < n; ++i) {
+                const double f = traction * ffv.shape_value(i, q) * p.inner_radius * ffv.JxW(q);
+                Re(i) -= f;
+                Fe(i) += std::abs(f);
+              }
           }
+      for (unsigned i = 0; i < n; ++i)
+        if (!constraints.is_constrained(idx[i]))
+          force_squares += Fe(i) * Fe(i);
+      Re *= -1.0; // the Newton system K du = -R
       if (with_matrix)
-        newton_constraints.distribute_local_to_global(Ke, Re, idx, matrix, rhs);
+        constraints.distribute_local_to_global(Ke, Re, idx, matrix, rhs);
       else
-        newton_constraints.distribute_local_to_global(Re, idx, rhs);
+        constraints.distribute_local_to_global(Re, idx, rhs);
     }
     if (with_matrix)
       matrix.compress(VectorOperation::add);
     rhs.compress(VectorOperation::add);
-    return Utilities::MPI::sum(reaction, comm);
+    const double sum = Utilities::MPI::sum(reaction, comm);
+    force_scale = std::sqrt(Utilities::MPI::sum(force_squares, comm));
+    cpu.material += cpu_material;
+    cpu.assembly += cpu_seconds() - cpu_start - cpu_material;
+    return sum;
   }
 
-  // Solves matrix du = -rhs; returns the iteration count.
-  unsigned solve(PETScWrappers::MPI::Vector& du) {
+  // Solves matrix du = rhs (= -R) with the constraints the system was assembled with; returns
+  // the iteration count. The AMG hierarchy is built from the first Newton matrix of a step
+  // (new_step) and preconditions the step's later Newton systems too: the tangent changes
+  // little within a step, GMRES still converges to the tolerance on the true residual, and the
+  // setup (0.26 of 0.6 CPU seconds per Newton solve at 131841 dofs with the law when it was
+  // rebuilt every time) is paid once per step. Rebuilt every step, so a restart reproduces
+  // the solver path exactly.
+  unsigned solve(PETScWrappers::MPI::Vector& du, const AffineConstraints<double>& constraints,
+                 bool new_step, StepReport& report) {
+    StepReport::CpuSeconds& cpu = report.cpu;
     du = 0;
     const double b = rhs.l2_norm();
-    if (b == 0.0)
+    const double tolerance = p.linear_tolerance * std::max(b, force_scale);
+    if (new_step)
+      amg.reset();
+    if (b <= tolerance) // already converged: no AMG, no Krylov
       return 0;
-    rhs *= -1.0;
-    SolverControl control(10000, p.linear_tolerance * b);
-    PETScWrappers::PreconditionBoomerAMG::AdditionalData amg_data;
-    amg_data.symmetric_operator = p.linear_solver == LinearSolver::cg;
-    PETScWrappers::PreconditionBoomerAMG amg(matrix, amg_data);
-    if (p.linear_solver == LinearSolver::cg) {
-      PETScWrappers::SolverCG cg(control, comm);
-      cg.solve(matrix, du, rhs, amg);
-    } else {
-      PETScWrappers::SolverGMRES gmres(control, comm,
-                                       PETScWrappers::SolverGMRES::AdditionalData(100));
-      gmres.solve(matrix, du, rhs, amg);
+    // The tolerance on the true residual (GMRES is right-preconditioned, so PETSc monitors
+    // |b - K du|, not the preconditioned residual): relative to the right-hand side, but not
+    // below linear_tolerance times the forces. Near Newton's convergence |b| is many orders
+    // below the forces, and a reduction relative to it alone would chase round-off: the
+    // attainable relative residual is ~ eps cond(K), ~1e-10 at 1e5 dofs on graded meshes
+    // (GMRES then stalled at its restart length).
+    SolverControl control(10000, tolerance);
+    const double cpu_start = cpu_seconds();
+    if (!amg) {
+      PETScWrappers::PreconditionBoomerAMG::AdditionalData amg_data;
+      amg_data.symmetric_operator = p.linear_solver == LinearSolver::cg;
+      amg = std::make_unique<PETScWrappers::PreconditionBoomerAMG>(matrix, amg_data);
     }
-    newton_constraints.distribute(du);
+    const double cpu_amg = cpu_seconds();
+    cpu.amg_setup += cpu_amg - cpu_start;
+    try {
+      if (p.linear_solver == LinearSolver::cg) {
+        PETScWrappers::SolverCG cg(control, comm);
+        cg.solve(matrix, du, rhs, *amg);
+      } else {
+        PETScWrappers::SolverGMRES gmres(control, comm,
+                                         PETScWrappers::SolverGMRES::AdditionalData(100, true));
+        gmres.solve(matrix, du, rhs, *amg);
+      }
+    } catch (const SolverControl::NoConvergence&) {
+      // The fallback (fem/README.md, "Robust solve"): MUMPS' LU, which does not care whether
+      // the tangent is definite, for systems up to direct_solver_max_dofs; otherwise the
+      // failure goes to step(), which cuts the time step.
+      cpu.krylov += cpu_seconds() - cpu_amg;
+      if (dof.n_dofs() > p.direct_solver_max_dofs)
+        throw;
+      const double cpu_direct = cpu_seconds();
+      du = 0;
+      SolverControl direct_control(1, 0.0);
+      PETScWrappers::SparseDirectMUMPS mumps(direct_control, comm);
+      mumps.solve(matrix, du, rhs);
+      ++report.direct_solves;
+      // LU of a nearly singular system: accept it only if the true residual passes the
+      // same test as the Krylov solve (up to a factor 1e3 for the LU's round-off).
+      PETScWrappers::MPI::Vector residual(owned, comm);
+      matrix.vmult(residual, du);
+      residual -= rhs;
+      const double res = residual.l2_norm();
+      cpu.krylov += cpu_seconds() - cpu_direct;
+      if (!(res <= 1e3 * tolerance))
+        throw SolverControl::NoConvergence(1, res);
+      constraints.distribute(du);
+      return control.last_step();
+    }
+    cpu.krylov += cpu_seconds() - cpu_amg;
+    constraints.distribute(du);
     return control.last_step();
   }
 
   // The law at the inner-wall face quadrature points for the converged velocity: the wall
   // torque -2 pi R_i^2 int sigma_rtheta dz and the mean wall velocity. Advances (commits) the
   // wall probes.
-  std::pair<double, double> wall_torque_and_velocity(double dt, bool perturbed) {
+  std::pair<double, double> wall_torque_and_velocity(double dt, bool perturbed,
+                                                     StepReport::CpuSeconds& cpu) {
     FEFaceValues<2> ffv(fe, face_quad,
                         update_values | update_gradients | update_quadrature_points |
                             update_JxW_values);
@@ -406,8 +514,10 @@ struct CouetteCell::Impl {
         const auto data = wall_states.get_data(cell);
         for (unsigned q = 0; q < face_quad.size(); ++q) {
           const double r = ffv.quadrature_point(q)[0];
+          const double cpu_point = cpu_seconds();
           const Mat3 stress = material->advance(
               *data[q]->state, local_velocity_gradient(uq[q], gq[q], r), dt, perturbed);
+          cpu.material += cpu_seconds() - cpu_point;
           integral += stress(0, 1) * ffv.JxW(q);
           velocity += uq[q] * ffv.JxW(q);
         }
@@ -451,55 +561,233 @@ struct CouetteCell::Impl {
     return {t_next, dt, mean_drive, p.drive.at(0.5 * (t + t_next)).perturbed};
   }
 
-  const StepReport& step() {
-    const StepTiming timing = next_step();
-    const double t_next = timing.t_next, dt = timing.dt, mean_drive = timing.mean_drive;
-    const bool perturbed = timing.perturbed;
-    const double omega = torque_driven() ? 0.0 : mean_drive;
-
-    u_old = u;
+  // The constraints of the first Newton update of a step, the predictor: the update carries
+  // the change of the wall velocities, du = u_D(omega) - u_old on the Dirichlet walls, and the
+  // tangent at the previous step's velocity spreads it over the gap. Setting the new wall
+  // values on u_old instead would put the whole change into the first cell layer, a shear rate
+  // ~ Omega R_i / h there: on fine meshes gamma dt = O(1), where the Jaumann update turns the
+  // stress away and d sigma / d gamma < 0, and the indefinite Jacobian makes AMG-GMRES diverge
+  // (the Maxwell material at 131841 dofs did). Needs u_old_ghost.
+  AffineConstraints<double> predictor_constraints(double omega) const {
     AffineConstraints<double> values(relevant);
     values.merge(hanging);
     dirichlet(values, omega);
     values.close();
-    values.distribute(u);
-
-    StepReport r;
-    bool converged = false;
-    while (!converged) {
-      if (r.newton_iterations == p.max_newton_iterations) {
-        for_each_state([](MaterialState& s) { s.revert(); });
-        u = u_old;
-        throw std::runtime_error("Newton did not converge in " +
-                                 std::to_string(p.max_newton_iterations) +
-                                 " iterations at t = " + std::to_string(t));
+    // u = sum_j a_ij u_j + g_i with u_old satisfying the same relations up to its own g:
+    // du_i = sum_j a_ij du_j + g_i - u_old_i + sum_j a_ij u_old_j.
+    AffineConstraints<double> c(relevant);
+    for (const auto& line : values.get_lines()) {
+      c.add_line(line.index);
+      double g = line.inhomogeneity - u_old_ghost(line.index);
+      for (const auto& [j, a] : line.entries) {
+        c.add_entry(line.index, j, a);
+        g += a * u_old_ghost(j);
       }
-      assemble_system(dt, perturbed, mean_drive, true);
-      PETScWrappers::MPI::Vector du(owned, comm);
+      c.set_inhomogeneity(line.index, g);
+    }
+    c.close();
+    return c;
+  }
+
+  // A failed attempt of a sub-step: states reverted, u = u_old; step() cuts the sub-step.
+  struct StepFailure : std::runtime_error {
+    using std::runtime_error::runtime_error;
+  };
+  // The smallest tangent d sigma_rtheta / d L_theta_r over all ranks and its radius, for the
+  // failure messages. Collective.
+  std::string tangent_diagnostic() const {
+    struct {
+      double value;
+      int rank;
+    } local{min_tangent, static_cast<int>(Utilities::MPI::this_mpi_process(comm))}, global{};
+    MPI_Allreduce(&local, &global, 1, MPI_DOUBLE_INT, MPI_MINLOC, comm);
+    double r = min_tangent_r;
+    MPI_Bcast(&r, 1, MPI_DOUBLE, global.rank, comm);
+    return "; smallest d sigma_rtheta / d L_theta_r " + std::to_string(global.value) +
+           " at r = " + std::to_string(r);
+  }
+
+  double velocity_scale_committed = 0.0; // velocity_scale at the start of the sub-step
+  void revert_attempt() {
+    for_each_state([](MaterialState& s) { s.revert(); });
+    u = u_old;
+    velocity_scale = velocity_scale_committed;
+  }
+
+  // One step on the grid: [t, t_next] of next_step(), as one sub-step or, if that fails, as
+  // sub-steps of half the length (fem/README.md, "Robust solve"), each retried from the
+  // committed state, regrowing by 2 after each converged one. Every sub-step's drive is the
+  // schedule's exact mean over it, so the angle stays exact. The cut length is not carried to
+  // the next step: a restart reproduces the solver path.
+  const StepReport& step() {
+    const StepTiming timing = next_step();
+    const double t_end = timing.t_next, full = timing.dt;
+    StepReport r;
+    r.substeps = 0;
+    const double cpu_start = cpu_seconds();
+    const double angle_start = angle;
+    double h = full, angular_velocity = 0.0;
+    while (t < t_end) {
+      const bool last = t_end - t < h * (1.0 + 1e-9);
+      const double t1 = last ? t_end : t + h;
+      try {
+        angular_velocity = substep(t1, r);
+        ++r.substeps;
+        r.min_substep = r.substeps == 1 ? t1 - r.time : std::min(r.min_substep, t1 - r.time);
+        h = std::min(2.0 * h, full);
+      } catch (const StepFailure& e) {
+        ++r.failed_attempts;
+        if (!(p.min_time_step > 0.0) || 0.5 * (t1 - t) < p.min_time_step * (1.0 - 1e-9))
+          throw std::runtime_error(std::string(e.what()) +
+                                   (p.min_time_step > 0.0
+                                        ? "; sub-step " + std::to_string(t1 - t) +
+                                              " cannot be halved above Solver/Minimum time "
+                                              "step = " +
+                                              std::to_string(p.min_time_step)
+                                        : std::string()));
+        h = 0.5 * (t1 - t);
+      }
+    }
+    ++steps_taken;
+    r.time = t;
+    r.angle = angle;
+    // One sub-step: its value as it is (the angle was advanced by it times dt).
+    r.angular_velocity = r.substeps == 1 ? angular_velocity : (angle - angle_start) / full;
+    r.cpu.total = cpu_seconds() - cpu_start;
+    r.local_points = local_points();
+    report = r;
+    return report;
+  }
+
+  // Backward Euler over [t, t1] with Newton's method; commits and advances t and angle, or
+  // throws StepFailure with the cell as it was. Adds the iterations and timings to r, sets
+  // the torques and r.time (the sub-step's start, for step()); returns the sub-step's mean
+  // angular velocity.
+  double substep(const double t1, StepReport& r) {
+    const double dt = t1 - t;
+    const double mean_drive = (p.drive.integral(t1) - p.drive.integral(t)) / dt;
+    const bool perturbed = p.drive.at(0.5 * (t + t1)).perturbed;
+    const double omega = torque_driven() ? 0.0 : mean_drive;
+    r.time = t;
+
+    u_old = u;
+    u_old_ghost = u_old;
+    velocity_scale_committed = velocity_scale;
+    const AffineConstraints<double> predictor = predictor_constraints(omega);
+
+    unsigned iterations = 0;
+    bool converged = false;
+    double change = 0.0, previous_change = 0.0; // |du| of the last two Newton updates
+    // The line search: the residual norm where the last corrector update du started (u_start)
+    // and its Armijo test at the new iterate; < 0 after the predictor (other constraints).
+    double residual_start = -1.0;
+    PETScWrappers::MPI::Vector u_start(owned, comm), du(owned, comm);
+    while (!converged) {
+      if (iterations == p.max_newton_iterations) {
+        revert_attempt();
+        throw StepFailure("Newton did not converge in " + std::to_string(p.max_newton_iterations) +
+                          " iterations at t = " + std::to_string(t) + " (dt " + std::to_string(dt) +
+                          ")");
+      }
+      // Newton's last iteration mostly finds the residual below the linear tolerance (then du
+      // = 0, solve()). When the quadratic model |du_k|^2 / |du_(k-1)| predicts an update below
+      // the Newton tolerance, that residual is checked first without the tangent (one law
+      // update per point instead of one per tangent column plus one): the same test and the
+      // same result as the full iteration, at a third of the law's cost when it passes.
+      if (iterations >= 2 &&
+          change * change <= p.newton_tolerance * velocity_scale * previous_change) {
+        assemble_system(dt, perturbed, mean_drive, Pass::residual, newton_constraints, r.cpu);
+        if (rhs.l2_norm() <= p.linear_tolerance * force_scale) {
+          ++iterations;
+          ++r.newton_iterations;
+          break;
+        }
+      }
+      const AffineConstraints<double>& constraints =
+          iterations == 0 ? predictor : newton_constraints;
+      assemble_system(dt, perturbed, mean_drive, Pass::tangent, constraints, r.cpu);
+      double residual = rhs.l2_norm();
+      // Armijo on the residual norm: |R(u_start + a du)| <= (1 - 1e-4 a) |R(u_start)|, a =
+      // 1, 1/2, ..., 1/256. The full update's test is free (this assembly); a shortened one
+      // costs a residual pass per trial and the tangent pass at the accepted point. Near
+      // convergence (|R| within 1e3 linear tolerances of the forces) round-off decides the
+      // norm and the update is taken as it is.
+      if (p.line_search && residual_start >= 0.0 && !(residual <= (1.0 - 1e-4) * residual_start) &&
+          !(residual <= 1e3 * p.linear_tolerance * force_scale)) {
+        const double full_residual = residual;
+        double alpha = 1.0;
+        bool accepted = false;
+        while (!accepted && alpha > 1.0 / 256.0 * (1.0 + 1e-9)) {
+          alpha *= 0.5;
+          u = u_start;
+          u.add(alpha, du);
+          assemble_system(dt, perturbed, mean_drive, Pass::residual, newton_constraints, r.cpu);
+          residual = rhs.l2_norm();
+          accepted = residual <= (1.0 - 1e-4 * alpha) * residual_start;
+        }
+        if (!accepted) {
+          revert_attempt();
+          throw StepFailure("the Newton line search found no decrease of the residual in "
+                            "iteration " +
+                            std::to_string(iterations) + " at t = " + std::to_string(t) + " (dt " +
+                            std::to_string(dt) + ", |R| " + std::to_string(residual_start) +
+                            " -> " + std::to_string(full_residual) + " at the full update)" +
+                            tangent_diagnostic());
+        }
+        ++r.line_search_cuts;
+        change *= alpha;
+        assemble_system(dt, perturbed, mean_drive, Pass::tangent, constraints, r.cpu);
+      }
       const auto t0 = std::chrono::steady_clock::now();
-      r.linear_iterations += solve(du);
+      try {
+        r.linear_iterations += solve(du, constraints, iterations == 0, r);
+      } catch (const SolverControl::NoConvergence& e) { // a failed step leaves the cell as it was
+        revert_attempt();
+        throw StepFailure("the linear solver did not converge in Newton iteration " +
+                          std::to_string(iterations + 1) + " at t = " + std::to_string(t) +
+                          " (dt " + std::to_string(dt) + ", " + std::to_string(e.last_step) +
+                          " iterations, residual " + std::to_string(e.last_residual) + ")" +
+                          tangent_diagnostic());
+      }
       r.linear_seconds +=
           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      residual_start = iterations == 0 ? -1.0 : residual;
+      u_start = u;
       u += du;
+      ++iterations;
       ++r.newton_iterations;
       velocity_scale = std::max(velocity_scale, u.l2_norm());
-      const double change = du.l2_norm();
+      previous_change = change;
+      change = du.l2_norm();
+      if (!std::isfinite(change)) {
+        revert_attempt();
+        throw StepFailure("Newton's update is not finite in iteration " +
+                          std::to_string(iterations) + " at t = " + std::to_string(t));
+      }
       converged = change == 0.0 || change <= p.newton_tolerance * velocity_scale;
     }
     // The law at the converged velocity, committed in place (Material::advance): the points
     // with the reaction, then the wall probes.
-    const double reaction = assemble_system(dt, perturbed, mean_drive, false);
+    const double reaction =
+        assemble_system(dt, perturbed, mean_drive, Pass::commit, newton_constraints, r.cpu);
     r.torque_reaction = 2.0 * units::pi * p.inner_radius * reaction;
-    const auto [torque_wall, wall_velocity] = wall_torque_and_velocity(dt, perturbed);
+    const auto [torque_wall, wall_velocity] = wall_torque_and_velocity(dt, perturbed, r.cpu);
     r.torque_wall = torque_wall;
-    r.angular_velocity = torque_driven() ? wall_velocity / p.inner_radius : omega;
-    angle += r.angular_velocity * dt;
-    t = t_next;
-    ++steps_taken;
-    r.time = t;
-    r.angle = angle;
-    report = r;
-    return report;
+    const double angular_velocity = torque_driven() ? wall_velocity / p.inner_radius : omega;
+    angle += angular_velocity * dt;
+    t = t1;
+    return angular_velocity;
+  }
+
+  std::uint64_t local_points() const {
+    std::uint64_t n = 0;
+    for (const auto& cell : tria.active_cell_iterators())
+      if (cell->is_locally_owned()) {
+        n += states.get_data(cell).size();
+        if (const auto w = wall_states.try_get_data(cell))
+          n += w->size();
+      }
+    return n;
   }
 
   const StepReport& step_prescribed(const VelocityField& field) {

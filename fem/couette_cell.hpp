@@ -49,19 +49,43 @@ struct CellParameters {
   double linear_tolerance = 1e-12; ///< relative to the right-hand side
   double newton_tolerance = 1e-10; ///< on the velocity update, relative to the velocity scale
   unsigned max_newton_iterations = 25;
+  /// Robust solve (fem/README.md, "Robust solve"). A step whose Newton iteration or linear
+  /// solve fails is retried from the committed state as sub-steps of half the length, down to
+  /// min_time_step (0: no cutting, the failure is thrown), the sub-step regrowing by 2 after
+  /// each converged sub-step; every step still ends on the regular grid (n + 1) time_step.
+  double min_time_step = 0.0;
+  /// Backtracking (Armijo) line search on the residual norm of Newton's corrector updates.
+  bool line_search = true;
+  /// When AMG-preconditioned Krylov fails, the system is solved by MUMPS (LU) if it has at
+  /// most this many dofs (0: never, the failure is thrown).
+  std::uint64_t direct_solver_max_dofs = 300000;
 };
 
 /// One converged time step. Torques are those the inner cylinder exerts on the material
 /// (positive for positive angular velocity), for the full circumference.
 struct StepReport {
   double time = 0.0;
-  double angular_velocity = 0.0; ///< mean over the step (inner wall velocity / R_i)
-  double angle = 0.0;            ///< inner cylinder angle
-  double torque_wall = 0.0;      ///< -2 pi R_i^2 int sigma_rtheta dz from the law at the wall
-  double torque_reaction = 0.0;  ///< 2 pi R_i times the residual summed over the wall dofs
-  unsigned newton_iterations = 0;
-  unsigned linear_iterations = 0;
+  double angular_velocity = 0.0;  ///< mean over the step (inner wall velocity / R_i)
+  double angle = 0.0;             ///< inner cylinder angle
+  double torque_wall = 0.0;       ///< -2 pi R_i^2 int sigma_rtheta dz from the law at the wall
+  double torque_reaction = 0.0;   ///< 2 pi R_i times the residual summed over the wall dofs
+  unsigned newton_iterations = 0; ///< over all sub-steps and failed attempts of the step
+  unsigned linear_iterations = 0; ///< Krylov iterations, likewise
+  unsigned substeps = 1;          ///< converged sub-steps (1: the step was not cut)
+  unsigned failed_attempts = 0;   ///< sub-step attempts that failed and were cut
+  unsigned direct_solves = 0;     ///< linear systems solved by the MUMPS fallback
+  unsigned line_search_cuts = 0;  ///< Newton updates shortened by the line search
+  double min_substep = 0.0;       ///< the shortest converged sub-step
   double linear_seconds = 0.0; ///< wall time in the linear solves (AMG setup + Krylov), this rank
+  /// CPU seconds of this rank (CLOCK_THREAD_CPUTIME_ID) by phase: the material (Material::step
+  /// and advance at the points and wall probes), the rest of the assembly (shape functions,
+  /// local matrices, distribution, compress), the AMG setup, the Krylov iterations, and the
+  /// whole step. MPI waits count as CPU time (Open MPI polls), so an imbalance shows up in the
+  /// phase that waits; the material's share is pure computation.
+  struct CpuSeconds {
+    double material = 0.0, assembly = 0.0, amg_setup = 0.0, krylov = 0.0, total = 0.0;
+  } cpu;
+  std::uint64_t local_points = 0; ///< quadrature points and wall probes owned by this rank
 };
 
 /// The fields on the line z = const at one radius. Stress components are in the local
@@ -117,8 +141,10 @@ public:
   CouetteCell(const CouetteCell&) = delete;
   CouetteCell& operator=(const CouetteCell&) = delete;
 
-  /// Advances one time step (the last one is shortened to end on the schedule's end). Throws
-  /// std::runtime_error, with the quadrature-point state reverted, if Newton fails.
+  /// Advances one time step (the last one is shortened to end on the schedule's end), cut
+  /// into sub-steps if needed (CellParameters::min_time_step). Throws std::runtime_error if a
+  /// sub-step fails at the minimum length: the cell is then at the last converged sub-step
+  /// (time() may be between grid times), the failed attempt's point states reverted.
   const StepReport& step();
   /// Prescribed kinematics, no momentum solve: every quadrature point (and wall probe) steps
   /// its material with the velocity gradient of `field` at that point (the same local-basis

@@ -152,11 +152,23 @@ void declare_cell_parameters(params::Registry& r) {
   r.declare("Linear solver", "gmres", P::Selection("gmres|cg"),
             "PETSc Krylov solver with BoomerAMG; cg needs a symmetric tangent.");
   r.declare("Linear tolerance", "1e-12", P::Double(1e-16, 1e-2),
-            "Relative residual reduction of each linear solve.");
+            "Each linear solve stops at |b - K du| <= tolerance * max(|b|, force scale) (true "
+            "residual; the force scale is the norm of the residual's terms without "
+            "cancellation).");
   r.declare("Newton tolerance", "1e-10", P::Double(1e-15, 1e-2),
             "Newton stops when |du| <= tolerance * (largest |u| so far).");
   r.declare("Max Newton iterations", "25", P::Integer(1, 1000),
-            "A step that needs more fails the run (the state is not committed).");
+            "A step that needs more is cut (Minimum time step) or fails the run (the state is "
+            "not committed).");
+  r.declare("Minimum time step", "0", P::Double(0),
+            "A step whose Newton iteration or linear solve fails is retried from the committed "
+            "state in sub-steps of half the length, down to this length (time; 0: Time step / "
+            "1024; at most Time step); the steps still end on multiples of Time step.");
+  r.declare("Line search", "true", P::Bool(),
+            "Backtracking (Armijo) line search on the residual norm of the Newton updates.");
+  r.declare("Direct solver max dofs", "300000", P::Integer(0),
+            "When GMRES/CG with BoomerAMG fails, systems of at most this many dofs are solved by "
+            "MUMPS (LU); 0: never.");
   r.leave();
   r.enter("Units");
   r.declare("System", "nondimensional", P::Selection("nondimensional|SI"),
@@ -238,6 +250,15 @@ CouetteRun resolve_couette(const std::vector<std::string>& args) {
   p.linear_tolerance = r.get_double("Solver/Linear tolerance");
   p.newton_tolerance = r.get_double("Solver/Newton tolerance");
   p.max_newton_iterations = static_cast<unsigned>(r.get_integer("Solver/Max Newton iterations"));
+  p.min_time_step = r.get_double("Solver/Minimum time step") == 0.0
+                        ? p.time_step / 1024.0
+                        : code(Quantity::time, "Solver/Minimum time step");
+  if (!(p.min_time_step <= p.time_step))
+    throw InputError("Solver/Minimum time step", r.get("Solver/Minimum time step"),
+                     "0 or a time in (0, Time step = " + r.get("Time/Time step") + "]");
+  p.line_search = r.get_bool("Solver/Line search");
+  p.direct_solver_max_dofs =
+      static_cast<std::uint64_t>(r.get_integer("Solver/Direct solver max dofs"));
 
   const Schedule schedule = params::read_schedule(r);
   if (schedule.quantity() == DrivenQuantity::shear_rate)
@@ -371,7 +392,8 @@ public:
                           out(Quantity::torque, s.torque_wall),
                           out(Quantity::torque, s.torque_reaction),
                           double(s.newton_iterations),
-                          double(s.linear_iterations)};
+                          double(s.linear_iterations),
+                          double(s.substeps)};
     for (std::size_t i = 0; i < torque_.size(); ++i)
       torque_[i].append(&row[i]);
     if (torque_csv_.is_open())
@@ -449,7 +471,8 @@ private:
                                                  "wall",
                                                  "reaction",
                                                  "newton_iterations",
-                                                 "linear_iterations"};
+                                                 "linear_iterations",
+                                                 "substeps"};
   static constexpr const char* profile_names[] = {
       "velocity",  "shear_rate",        "stress_rtheta", "stress_thetaz",
       "stress_rr", "stress_thetatheta", "stress_zz"};
@@ -606,8 +629,9 @@ public:
     if (!on_ || now - last_ < std::chrono::milliseconds(250))
       return;
     last_ = now;
-    std::fprintf(stderr, "\rcouette: t = %.6g / %.6g (%3.0f%%)  torque %.6g  Newton %u   ", s.time,
-                 end, 100.0 * s.time / end, s.torque_reaction, s.newton_iterations);
+    std::fprintf(
+        stderr, "\rcouette: t = %.6g / %.6g (%3.0f%%)  torque %.6g  Newton %u  sub-steps %u   ",
+        s.time, end, 100.0 * s.time / end, s.torque_reaction, s.newton_iterations, s.substeps);
     std::fflush(stderr);
     shown_ = true;
   }

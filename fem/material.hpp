@@ -15,6 +15,7 @@
 #include "common/tensor.hpp"
 
 #include <cstddef>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -23,6 +24,10 @@ namespace enduring::fem {
 
 /// d sigma_ij / d L_kl stored at row 3 i + j, column 3 k + l.
 using Tangent = Eigen::Matrix<double, 9, 9>;
+
+/// A set of tangent columns: bit 3 k + l asks for d sigma / d L_kl.
+using TangentColumns = std::uint16_t;
+constexpr TangentColumns all_tangent_columns = 0x1ff;
 
 /// Result of one material step: the symmetric stress at the end of the step and its
 /// consistent tangent with respect to the velocity gradient.
@@ -59,6 +64,13 @@ public:
   /// d sigma / d L.
   virtual MaterialResponse step(MaterialState& state, const Mat3& L, double dt,
                                 bool perturbed) const = 0;
+  /// step() where only the tangent columns in `columns` are needed (the others may be left
+  /// zero or computed anyway): a material whose tangent costs per column (the age-spectrum
+  /// adapter's spin differences) skips the rest. Stress and trial are those of step().
+  virtual MaterialResponse step(MaterialState& state, const Mat3& L, double dt, bool perturbed,
+                                TangentColumns /*columns*/) const {
+    return step(state, L, dt, perturbed);
+  }
   /// The same step applied straight to the committed state (no tangent, no trial): what the
   /// cell does once a time step has converged. Returns the new committed stress.
   virtual Mat3 advance(MaterialState& state, const Mat3& L, double dt, bool perturbed) const {

@@ -40,6 +40,7 @@ public:
   explicit JaumannMaxwell(const MaxwellParameters& p);
   std::unique_ptr<MaterialState> create_state() const override;
   /// Perturbations do not change this law.
+  using Material::step;
   MaterialResponse step(MaterialState& state, const Mat3& L, double dt,
                         bool perturbed) const override;
   std::string describe() const override;

@@ -218,14 +218,14 @@ TEST(Couette, SteadyViscometricProfileAndStopAtWi03) {
 TEST(Couette, HConvergenceAtTheoreticalRates) {
   // Linear regime (Omega = 1e-4): the velocity is the Newtonian Couette profile
   // u = Omega R_i^2 (R_o^2 - r^2) / (r (R_o^2 - R_i^2)) at every step. Rates: p + 1 for the
-  // velocity in L2, p for the shear rate in L2.
+  // velocity in L2, p for the shear rate in L2, p for the wall torque, 2p for the reaction.
   const double omega = 1e-4, Ri = 1.0, Ro = 2.0;
   const double B = omega * Ri * Ri * Ro * Ro / (Ro * Ro - Ri * Ri), A = -B / (Ro * Ro);
   const auto u = [&](double r, double) { return A * r + B / r; };
   const auto g = [&](double r, double) { return -2 * B / (r * r); };
   for (unsigned degree : {1u, 2u}) {
     dealii::ConvergenceTable table;
-    std::vector<double> eu, eg;
+    std::vector<double> eu, eg, et_reaction, et_wall;
     for (unsigned cells : {4u, 8u, 16u, 32u}) {
       CellParameters p = annulus("steady(rate=1e-4, duration=0.3)", 0.1);
       p.degree = degree;
@@ -239,8 +239,10 @@ TEST(Couette, HConvergenceAtTheoreticalRates) {
       table.add_value("cells", cells);
       table.add_value("u_L2", eu.back());
       table.add_value("gamma_L2", eg.back());
-      table.add_value("T_reaction", std::abs(cell.last().torque_reaction / T_exact - 1));
-      table.add_value("T_wall", std::abs(cell.last().torque_wall / T_exact - 1));
+      et_reaction.push_back(std::abs(cell.last().torque_reaction / T_exact - 1));
+      et_wall.push_back(std::abs(cell.last().torque_wall / T_exact - 1));
+      table.add_value("T_reaction", et_reaction.back());
+      table.add_value("T_wall", et_wall.back());
     }
     for (const char* c : {"u_L2", "gamma_L2", "T_reaction", "T_wall"}) {
       table.set_scientific(c, true);
@@ -252,6 +254,10 @@ TEST(Couette, HConvergenceAtTheoreticalRates) {
     }
     EXPECT_NEAR(std::log2(eu[2] / eu[3]), degree + 1.0, 0.1) << "p = " << degree;
     EXPECT_NEAR(std::log2(eg[2] / eg[3]), degree, 0.1) << "p = " << degree;
+    // The two torques (fem/README.md): from the wall stress at rate p, from the residual (the
+    // weak form tested with the wall's unit function, superconvergent) at rate 2p.
+    EXPECT_NEAR(std::log2(et_wall[2] / et_wall[3]), degree, 0.1) << "p = " << degree;
+    EXPECT_NEAR(std::log2(et_reaction[2] / et_reaction[3]), 2.0 * degree, 0.2) << "p = " << degree;
   }
 }
 
@@ -291,10 +297,13 @@ TEST(Couette, RigidCorotationKeepsStressInBasisComponents) {
   if (root())
     std::cout << "rigid co-rotation: max |sigma - a sigma_s| / max|sigma_s| " << worst / scale
               << ", torque " << torque << ", |u/r - Omega| / Omega_0 " << spin << "\n";
+  // Bounds: the solver's tolerances (linear 1e-12 of the forces, Newton 1e-10 of the
+  // velocity) leave ~1e-11 in the velocity; a spin error would rotate the stress by ~Omega dt,
+  // i.e. 1e-2 relative.
   EXPECT_GT(scale, 0.05);
-  EXPECT_LT(worst / scale, 1e-12);
+  EXPECT_LT(worst / scale, 1e-10);
   EXPECT_LT(torque, 1e-10);
-  EXPECT_LT(spin, 1e-12);
+  EXPECT_LT(spin, 1e-10);
 }
 
 TEST(Couette, TorqueDrivenCreepMatchesDiscreteTorqueLaw) {
@@ -360,6 +369,117 @@ TEST(Couette, SameTorqueHistoryOnOneAndAllRanks) {
   }
 }
 
+TEST(Couette, StartAndStopConvergeOnAFineWallMesh) {
+  // Regression: the Maxwell cell of `enduring bench fem --maxwell` (131841 dofs) diverged in
+  // its first step. With the new wall velocity set on the previous field, the whole jump
+  // Omega R_i sat in the first node layer, gamma ~ Omega R_i / h: here ~90, gamma dt ~ 17,
+  // where the Jaumann update turns the stress away (d sigma_rtheta / d gamma < 0), the
+  // Jacobian is indefinite and AMG-GMRES diverged. Newton's first update now carries the wall
+  // change through the tangent (the predictor). Also checked: the linear solver's tolerance is
+  // on the true residual, relative to the forces near Newton's convergence (relative to the
+  // tiny right-hand side alone GMRES stalled at its restart length). At the stop the
+  // quasi-static cell comes to rest and the torque decays by exactly e^{-dt/tau} per step.
+  CellParameters p = annulus("steady(rate=0.1, duration=0.6); stop(duration=0.6)", 0.2);
+  p.radial_cells = 32;
+  p.radial_grading = 8.0;
+  p.inner_wall_refinements = 2;
+  CouetteCell cell(MPI_COMM_WORLD, p, maxwell());
+  unsigned newton = 0;
+  double linear = 0.0; // GMRES iterations per Newton iteration, the worst step
+  std::vector<StepReport> history;
+  while (!cell.finished()) {
+    ASSERT_NO_THROW(history.push_back(cell.step())) << "t = " << cell.time();
+    newton = std::max(newton, history.back().newton_iterations);
+    linear = std::max(linear, double(history.back().linear_iterations) /
+                                  std::max(1u, history.back().newton_iterations));
+  }
+  ASSERT_EQ(history.size(), 6u);
+  double decay = 0.0;
+  for (std::size_t n = 4; n < history.size(); ++n)
+    decay = std::max(decay, std::abs(history[n].torque_reaction / history[n - 1].torque_reaction -
+                                     std::exp(-p.time_step / tau)));
+  // The level: the linear torque law at t = 0.6, K G tau Omega (1 - e^{-0.6}); the corotational
+  // law's correction at Wi <= 0.27 after 0.6 tau is O(Wi^2 (t/tau)^2) ~ 2 % at most (0.16 %
+  // measured), the space and time errors are far below.
+  const double linear_law = torque_constant(p) * G * tau * 0.1 * (1 - std::exp(-0.6 / tau));
+  if (root())
+    std::cout << "fine wall mesh (" << cell.n_dofs() << " dofs): max Newton " << newton
+              << ", GMRES per Newton iteration <= " << linear << ", decay ratio error " << decay
+              << ", T(0.6) / linear law " << history[2].torque_reaction / linear_law << "\n";
+  EXPECT_LE(newton, 5u);
+  EXPECT_LT(linear, 30.0); // a stall runs into the restart length, 100
+  EXPECT_LT(decay, 1e-10);
+  EXPECT_NEAR(history[2].torque_reaction / linear_law, 1.0, 0.02);
+}
+
+TEST(Couette, RobustSolveUpToTheOnsetOfLocalization) {
+  // The long-age closure tau = c_s / gamma_eq (Eq. 23) makes the steady stress rate
+  // independent, G c_s / (1 + c_s^2): the quasi-static cell loads elastically, the wall
+  // reaches the plateau first and the flow localizes there, where d sigma_rtheta / d gamma
+  // collapses (and turns negative past the corotational overshoot). Without cutting, line
+  // search and the direct fallback the step to t = 0.5 fails; with them the cell gets closer
+  // to the plateau, T = 2 pi R_i^2 H G c_s / (1 + c_s^2), and then stops with the diagnostic:
+  // at the plateau the quasi-static incremental problem is singular (tangent ~ 0 in the
+  // wall layer, the band has no width to select), which no solver fixes (fem/README.md,
+  // "Robust solve"). The closest honest test of "runs through the onset": it does not.
+  const double c_s = 0.5;
+  MaxwellParameters m;
+  m.shear_modulus = G;
+  m.relaxation = MaxwellParameters::Relaxation::rate;
+  m.c_s = c_s;
+  const auto law = std::make_shared<JaumannMaxwell>(m);
+  CellParameters p = annulus("steady(rate=0.5, duration=4)", 0.1);
+  p.radial_cells = 32;
+  p.radial_grading = 8.0;
+  p.inner_wall_refinements = 2;
+  const double plateau =
+      2 * pi * p.inner_radius * p.inner_radius * p.height * G * c_s / (1 + c_s * c_s);
+  // Runs to the end or the first failure; returns the failure and the time reached (the
+  // last converged sub-step).
+  const auto attempt = [&](const CellParameters& q, std::vector<StepReport>& history) {
+    CouetteCell cell(MPI_COMM_WORLD, q, law);
+    try {
+      while (!cell.finished())
+        history.push_back(cell.step());
+    } catch (const std::runtime_error& e) {
+      if (root())
+        std::cout << "plateau law: " << e.what() << "\n";
+      return std::make_pair(std::string(e.what()), cell.time());
+    }
+    return std::make_pair(std::string(), cell.time());
+  };
+  CellParameters plain = p;
+  plain.min_time_step = 0.0;
+  plain.line_search = false;
+  plain.direct_solver_max_dofs = 0;
+  std::vector<StepReport> failed, robust;
+  const auto [plain_error, plain_time] = attempt(plain, failed);
+  EXPECT_NE(plain_error, "");
+  p.min_time_step = p.time_step / 1024;
+  const auto [error, time] = attempt(p, robust);
+  ASSERT_GE(robust.size(), 1u);
+  const StepReport& last = robust.back();
+  if (root())
+    std::cout << "plateau law: " << robust.size() << " steps with the robust solve, T / plateau "
+              << last.torque_wall / plateau << " (wall), " << last.torque_reaction / plateau
+              << " (reaction)\n";
+  if (root())
+    std::cout << "plateau law: reached t = " << plain_time << " without, " << time
+              << " with the robust solve\n";
+  // The plain solve fails in the step to t = 0.5 (measured: its linear solve at t = 0.4);
+  // the robust one gets further into it, to where the tangent at the wall is ~0.
+  EXPECT_GT(time, plain_time + 0.5 * p.time_step);
+  // The torque from the wall stress and from the reaction agree (space error), and at the
+  // last grid step before the failure (t = 0.4) the torque is near the plateau (0.927
+  // measured; the elastic load is G gamma t with gamma ~ 0.5 at the wall, so the wall stress
+  // reaches the plateau about when the run stops).
+  EXPECT_NEAR(last.torque_reaction / last.torque_wall, 1.0, 1e-3);
+  EXPECT_GT(last.torque_wall / plateau, 0.9);
+  EXPECT_LT(last.torque_wall / plateau, 1.0);
+  // Documented behaviour at the singular point: the failure names the collapsed tangent.
+  EXPECT_NE(error.find("smallest d sigma_rtheta / d L_theta_r"), std::string::npos) << error;
+}
+
 TEST(Couette, ShearBandWidth) {
   // |gamma| = e^{-(r - R_i)/w} sampled from r_0 = 1.0025 falls to 10 % of its maximum (at r_0)
   // at r_0 + w ln 10.
@@ -379,16 +499,19 @@ namespace {
 class RankFailurePrinter : public ::testing::EmptyTestEventListener {
 public:
   explicit RankFailurePrinter(unsigned rank) : rank_(rank) {}
+  // The name is kept from OnTestStart: OnTestPartResult runs under gtest's lock, and asking
+  // UnitTest::current_test_info() there deadlocks (it did, on the first failure on rank 1).
+  void OnTestStart(const ::testing::TestInfo& info) override { test_ = info.name(); }
   void OnTestPartResult(const ::testing::TestPartResult& r) override {
     if (r.failed())
-      std::cerr << "[rank " << rank_ << "] "
-                << ::testing::UnitTest::GetInstance()->current_test_info()->name() << ": "
+      std::cerr << "[rank " << rank_ << "] " << test_ << ": "
                 << (r.file_name() ? r.file_name() : "?") << ":" << r.line_number() << ": "
                 << r.summary() << std::endl;
   }
 
 private:
   unsigned rank_;
+  std::string test_;
 };
 
 } // namespace

@@ -40,8 +40,8 @@
 using namespace enduring;
 using namespace enduring::fem;
 namespace fs = std::filesystem;
-using enduring::fem::test::mpi_scratch;
 using enduring::fem::test::root;
+using enduring::fem::test::ScratchDir;
 
 namespace {
 
@@ -160,12 +160,7 @@ TEST(CouetteRestart, SavedCellContinuesIdentically) {
   p.drive = Schedule::parse("steady(rate=0.1, duration=0.4); stop(duration=0.2)",
                             DrivenQuantity::angular_velocity);
   const auto material = std::make_shared<AgeSpectrumMaterial>(law::Parameters::example());
-  MPI_Barrier(MPI_COMM_WORLD);
-  const long id = dealii::Utilities::MPI::broadcast(MPI_COMM_WORLD, static_cast<long>(getpid()));
-  const fs::path dir = fs::temp_directory_path() / ("enduring_fem_restart_" + std::to_string(id));
-  if (root())
-    fs::create_directories(dir);
-  MPI_Barrier(MPI_COMM_WORLD);
+  const ScratchDir dir("enduring_fem_restart_");
   const std::string prefix = (dir / "cell").string();
 
   CouetteCell cell(MPI_COMM_WORLD, p, material);
@@ -209,9 +204,6 @@ TEST(CouetteRestart, SavedCellContinuesIdentically) {
               << " of the torque scale " << scale << "\n";
     EXPECT_LT(other, 1e-9 * scale);
   }
-  MPI_Barrier(MPI_COMM_WORLD);
-  if (root())
-    fs::remove_all(dir);
 }
 
 namespace {
@@ -230,7 +222,7 @@ TEST(CouetteRestart, InterruptedProgramGivesTheSameOutputs) {
   // checkpoint written), refused without --restart, then continued with --restart: the
   // torque history, the profiles (one before, one after the stop), the CSV files and the .pvd
   // record equal those of an uninterrupted run, and the checkpoint files are gone.
-  const fs::path d = mpi_scratch("enduring_fem_ckpt_");
+  const ScratchDir d("enduring_fem_ckpt_");
   const std::string law_file = (d / "law.prm").string();
   if (root()) {
     std::ofstream(law_file) << law::to_prm(law::Parameters::example());

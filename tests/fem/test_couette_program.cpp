@@ -29,8 +29,8 @@
 using namespace enduring;
 using namespace enduring::fem;
 namespace fs = std::filesystem;
-using enduring::fem::test::mpi_scratch;
 using enduring::fem::test::root;
+using enduring::fem::test::ScratchDir;
 
 namespace {
 
@@ -114,6 +114,14 @@ TEST(AgeSpectrumAdapter, TangentMatchesFiniteDifferences) {
     if (root())
       std::cout << material->describe() << ": tangent error " << worst / C.norm() << "\n";
     EXPECT_LT(worst, 1e-5 * C.norm());
+    // The cell asks only for the columns of L_theta_r and L_theta_z (one spin direction fewer
+    // for the adapter): the same stress and the same numbers in those columns.
+    const TangentColumns couette = (1u << 3) | (1u << 5);
+    const MaterialResponse full = material->step(*s, L, dt, false);
+    const MaterialResponse part = material->step(*s, L, dt, false, couette);
+    EXPECT_EQ((part.stress - full.stress).norm(), 0.0);
+    for (int k : {3, 5})
+      EXPECT_EQ((part.tangent.col(k) - full.tangent.col(k)).norm(), 0.0) << "column " << k;
   }
 }
 
@@ -239,7 +247,7 @@ end
 } // namespace
 
 TEST(CouetteProgram, BadInputStopsBeforeAnyWork) {
-  const fs::path d = mpi_scratch("enduring_fem_test_");
+  const ScratchDir d("enduring_fem_test_");
   const std::string good = write(d / "cell.prm", small_cell);
   const std::string out = (d / "out.h5").string();
   const auto fails = [&](const std::vector<std::string>& args, const std::string& key) {
@@ -283,7 +291,7 @@ TEST(CouetteProgram, BadInputStopsBeforeAnyWork) {
 TEST(CouetteProgram, SIInputGivesTheSameRunInSIUnits) {
   // The small cell in SI (R = 50 um, rho_s = 2650 kg/m^3, time unit 2 ms): lengths, times,
   // rates and the modulus converted; the torque comes back converted.
-  const fs::path d = mpi_scratch("enduring_fem_test_");
+  const ScratchDir d("enduring_fem_test_");
   const units::SIScale si;
   using units::Quantity;
   const auto v = [&](Quantity q, double x) {
@@ -321,7 +329,7 @@ TEST(CouetteProgram, SIInputGivesTheSameRunInSIUnits) {
 
 TEST(CouetteProgram, RunsWithALawFile) {
   // --law LAW.prm: the documented example law written by coupling/ and read back.
-  const fs::path d = mpi_scratch("enduring_fem_test_");
+  const ScratchDir d("enduring_fem_test_");
   const std::string law_file = write(d / "law.prm", law::to_prm(law::Parameters::example()));
   const std::string cell =
       write(d / "cell.prm", std::string(small_cell) + "subsection Schedule\n set Segments = "
@@ -351,7 +359,7 @@ TEST(CouetteProgram, PrintsDocumentedDefaults) {
 }
 
 TEST(CouetteProgram, WritesTorqueProfilesAndFields) {
-  const fs::path d = mpi_scratch("enduring_fem_test_");
+  const ScratchDir d("enduring_fem_test_");
   const std::string out = (d / "run.h5").string();
   EXPECT_EQ(couette_main({write(d / "cell.prm", small_cell), "--material", "maxwell", "-o", out}),
             0);
