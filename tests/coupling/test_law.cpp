@@ -346,13 +346,9 @@ Mat6 finite_difference_tangent(const Law& law, const State& s, const Mat3& L, do
   return t;
 }
 
-} // namespace
-
-TEST(Tangent, MatchesFiniteDifferences) {
-  // The full law with the clamp off: in steady shear some cohorts sit on the clamp's kink,
-  // where a finite difference straddles it (the active clamp is checked below).
-  Parameters p = full_law();
-  p.tension_clamp = false;
+// The consistent tangent of law p from a stressed state against central differences, for a
+// shear plus a general stretching, at rest and perturbed, at a small and a large step.
+void expect_tangent_matches_finite_differences(const Parameters& p, const char* label) {
   const Law law(p);
   const State start = stressed_state(law);
   const Mat3 L = shear(0.2) + (Mat3() << 0.02, 0, 0, 0, -0.01, 0.01, 0, -0.01, -0.01).finished();
@@ -361,9 +357,19 @@ TEST(Tangent, MatchesFiniteDifferences) {
       const Mat6 exact = law.tangent(start, L, dt, perturbed);
       const Mat6 fd = finite_difference_tangent(law, start, L, dt, perturbed);
       const double e = (exact - fd).norm() / exact.norm();
-      std::printf("tangent dt %.3f perturbed %d: |C - C_fd|/|C| = %.2e\n", dt, perturbed, e);
+      std::printf("%s dt %.3f perturbed %d: |C - C_fd|/|C| = %.2e\n", label, dt, perturbed, e);
       EXPECT_LT(e, 1e-6) << dt << " " << perturbed;
     }
+}
+
+} // namespace
+
+TEST(Tangent, MatchesFiniteDifferences) {
+  // The full law with the clamp off: in steady shear some cohorts sit on the clamp's kink,
+  // where a finite difference straddles it (the active clamp is checked below).
+  Parameters p = full_law();
+  p.tension_clamp = false;
+  expect_tangent_matches_finite_differences(p, "tangent");
 }
 
 TEST(Tangent, MatchesFiniteDifferencesWithTheUnloadingClosure) {
@@ -377,18 +383,7 @@ TEST(Tangent, MatchesFiniteDifferencesWithTheUnloadingClosure) {
   for (std::size_t k = 0; k < p.bins(); ++k)
     p.pressure_rate[k] = 0.05 * double(k % 4);
   p.stress_rate[3] = 500.0;
-  const Law law(p);
-  const State start = stressed_state(law);
-  const Mat3 L = shear(0.2) + (Mat3() << 0.02, 0, 0, 0, -0.01, 0.01, 0, -0.01, -0.01).finished();
-  for (bool perturbed : {false, true})
-    for (double dt : {1e-3, 0.05}) {
-      const Mat6 exact = law.tangent(start, L, dt, perturbed);
-      const Mat6 fd = finite_difference_tangent(law, start, L, dt, perturbed);
-      const double e = (exact - fd).norm() / exact.norm();
-      std::printf("tangent (c_S, q_k) dt %.3f perturbed %d: |C - C_fd|/|C| = %.2e\n", dt, perturbed,
-                  e);
-      EXPECT_LT(e, 1e-6) << dt << " " << perturbed;
-    }
+  expect_tangent_matches_finite_differences(p, "tangent (c_S, q_k)");
 }
 
 TEST(Tangent, IncludesTheActiveTensionClamp) {
