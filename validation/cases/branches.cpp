@@ -257,17 +257,51 @@ std::string calibrated_law(const CaseContext& ctx, const std::vector<std::string
   return law_file;
 }
 
-double power_law_exponent(const std::string& replica_file, double t_b, double t_end) {
-  const h5::File f = h5::File::open_read(replica_file);
-  double sx = 0, sy = 0, sxx = 0, sxy = 0;
-  int n = 0;
-  for (const auto& q : read_stress_series(f))
-    if (q.time >= t_b - 1e-9 && q.time <= t_end + 1e-9) {
-      const Mat3 m = q.total();
-      const double x = std::log(q.time / t_b), y = std::log(0.5 * (m(0, 2) + m(2, 0)));
-      sx += x, sy += y, sxx += x * x, sxy += x * y, ++n;
-    }
-  return -(n * sxy - sx * sy) / (n * sxx - sx * sx);
+namespace {
+
+Eigen::VectorXd least_squares(const Eigen::MatrixXd& A, const Eigen::VectorXd& y,
+                              Eigen::VectorXd* error = nullptr) {
+  const Eigen::VectorXd p = A.colPivHouseholderQr().solve(y);
+  if (error) {
+    const double dof = double(A.rows() - A.cols());
+    const double s2 = (A * p - y).squaredNorm() / dof;
+    // Naive (uncorrelated-residual) errors.
+    *error = ((A.transpose() * A).inverse().diagonal() * s2).cwiseSqrt();
+  }
+  return p;
+}
+
+} // namespace
+
+RelaxationFits relaxation_fits(const std::vector<double>& t, const std::vector<double>& s,
+                               double t_b) {
+  const Eigen::Index n = Eigen::Index(t.size());
+  Eigen::MatrixXd A1(n, 2), A2(n, 3);
+  Eigen::VectorXd ls(n), lin(n);
+  double x_last = 0.0;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double x = std::log(t[std::size_t(i)] / t_b);
+    A1(i, 0) = A2(i, 0) = 1.0;
+    A1(i, 1) = A2(i, 1) = x;
+    A2(i, 2) = x * x;
+    ls(i) = std::log(s[std::size_t(i)]);
+    lin(i) = s[std::size_t(i)];
+    x_last = x;
+  }
+  RelaxationFits r;
+  const Eigen::VectorXd p = least_squares(A1, ls);
+  r.c_l = -p(1);
+  const Eigen::VectorXd q = least_squares(A1, lin);
+  r.c_log = -q(1) / q(0);
+  Eigen::VectorXd err;
+  const Eigen::VectorXd c = least_squares(A2, ls, &err);
+  r.curvature = c(2);
+  r.curvature_error = err(2);
+  r.rms_power = std::sqrt((A1 * p - ls).squaredNorm() / double(n));
+  r.rms_log = std::sqrt((A1 * q - lin).squaredNorm() / double(n)) / q(0);
+  r.x_max = x_last;
+  r.decay = 1.0 - (A1 * q)(n - 1) / q(0); // relative decay of the fitted logarithmic line
+  return r;
 }
 
 } // namespace enduring::validation

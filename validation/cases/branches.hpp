@@ -84,9 +84,18 @@ struct SlowRuns {
   SharedRun kicked, still;
 };
 SlowRuns slow_relaxation_runs(const CaseContext& ctx, const Preshear& pre);
-/// The power-law exponent c_l of Eq. 28 of one replica's sigma_xz over [t_b, t_end]:
-/// ln sigma = A - c_l ln(t / t_b).
-double power_law_exponent(const std::string& replica_file, double t_b, double t_end);
+/// Fits of a relaxing quantity s(t) sampled at times t >= t_b after a stop (t_s = 0), with
+/// x = ln(t / t_b): the power law of Eq. 28, ln s = A - c_l x; the logarithmic law of Eq. 30,
+/// s = s_b (1 - c x); and the curvature C of ln s = A + B x + C x^2, which is 0 for the power
+/// law and -c^2/2 for the logarithmic law (ln(1 - c x) = -c x - c^2 x^2 / 2 - ...). rms_power
+/// is the rms residual of ln s, rms_log that of s relative to s_b; decay is the relative decay
+/// of the fitted logarithmic line over the samples; x_max the last x.
+struct RelaxationFits {
+  double c_l = 0, c_log = 0, curvature = 0, curvature_error = 0, decay = 0, rms_power = 0,
+         rms_log = 0, x_max = 0;
+};
+RelaxationFits relaxation_fits(const std::vector<double>& t, const std::vector<double>& s,
+                               double t_b);
 
 // ---- the calibrated law (cases 09 and 11) ---------------------------------------------------
 /// `enduring fit` on case 02's linear ensemble (gamma_dot = 0.1) and case 06's runs at every

@@ -22,62 +22,17 @@ namespace enduring::validation {
 
 namespace {
 
-/// Fits of one replica's sigma_xz(t) over [t_b, t_end] (t_s = 0, the stop), x = ln(t / t_b):
-/// the power law of Eq. 28, ln sigma = A - c_l x; the logarithmic law of Eq. 30,
-/// sigma = sigma_b (1 - c x); and the curvature C of ln sigma = A + B x + C x^2, which is 0 for
-/// the power law and -c^2/2 for the logarithmic law (ln(1 - c x) = -c x - c^2 x^2 / 2 - ...).
-struct Fits {
-  double c_l = 0, c_log = 0, curvature = 0, curvature_error = 0, decay = 0, rms_power = 0,
-         rms_log = 0, x_max = 0;
-};
-
-Eigen::VectorXd least_squares(const Eigen::MatrixXd& A, const Eigen::VectorXd& y,
-                              Eigen::VectorXd* error = nullptr) {
-  const Eigen::VectorXd p = A.colPivHouseholderQr().solve(y);
-  if (error) {
-    const double dof = double(A.rows() - A.cols());
-    const double s2 = (A * p - y).squaredNorm() / dof;
-    // Naive (uncorrelated-residual) errors, scaled below by the correlation of the samples.
-    *error = ((A.transpose() * A).inverse().diagonal() * s2).cwiseSqrt();
-  }
-  return p;
-}
-
-Fits fit(const std::string& file, double t_b, double t_end) {
+/// relaxation_fits of one replica's sigma_xz(t) over [t_b, t_end] (t_s = 0, the stop).
+RelaxationFits fit(const std::string& file, double t_b, double t_end) {
   const h5::File f = h5::File::open_read(file);
-  std::vector<double> x, s;
+  std::vector<double> t, s;
   for (const auto& q : read_stress_series(f))
     if (q.time >= t_b - 1e-9 && q.time <= t_end + 1e-9) {
       const Mat3 m = q.total();
-      x.push_back(std::log(q.time / t_b));
+      t.push_back(q.time);
       s.push_back(0.5 * (m(0, 2) + m(2, 0)));
     }
-  const Eigen::Index n = Eigen::Index(x.size());
-  Eigen::MatrixXd A1(n, 2), A2(n, 3);
-  Eigen::VectorXd ls(n), lin(n);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    A1(i, 0) = 1.0;
-    A1(i, 1) = x[std::size_t(i)];
-    A2(i, 0) = 1.0;
-    A2(i, 1) = x[std::size_t(i)];
-    A2(i, 2) = x[std::size_t(i)] * x[std::size_t(i)];
-    ls(i) = std::log(s[std::size_t(i)]);
-    lin(i) = s[std::size_t(i)];
-  }
-  Fits r;
-  const Eigen::VectorXd p = least_squares(A1, ls);
-  r.c_l = -p(1);
-  const Eigen::VectorXd q = least_squares(A1, lin);
-  r.c_log = -q(1) / q(0);
-  Eigen::VectorXd err;
-  const Eigen::VectorXd c = least_squares(A2, ls, &err);
-  r.curvature = c(2);
-  r.curvature_error = err(2);
-  r.rms_power = std::sqrt((A1 * p - ls).squaredNorm() / double(n));
-  r.rms_log = std::sqrt((A1 * q - lin).squaredNorm() / double(n)) / q(0);
-  r.x_max = x.back();
-  r.decay = 1.0 - (A1 * q)(n - 1) / q(0); // relative decay of the fitted logarithmic line
-  return r;
+  return relaxation_fits(t, s, t_b);
 }
 
 } // namespace
@@ -93,7 +48,7 @@ CaseOutput run_slow_relaxation(const CaseContext& ctx) {
   std::vector<double> cl, clog, curv, curv_err, decay, rms_p, rms_l, cl0, decay0;
   double x_max = 0;
   for (int r = 0; r < 4; ++r) {
-    const Fits q = fit(dem::replica_file(k_out, r), t_b, duration);
+    const RelaxationFits q = fit(dem::replica_file(k_out, r), t_b, duration);
     cl.push_back(q.c_l);
     clog.push_back(q.c_log);
     curv.push_back(q.curvature);
@@ -104,7 +59,7 @@ CaseOutput run_slow_relaxation(const CaseContext& ctx) {
     x_max = q.x_max;
   }
   for (int r = 0; r < pre.replicas; ++r) {
-    const Fits q = fit(dem::replica_file(s_out, r), t_b, duration);
+    const RelaxationFits q = fit(dem::replica_file(s_out, r), t_b, duration);
     cl0.push_back(q.c_l);
     decay0.push_back(q.decay);
   }

@@ -64,13 +64,6 @@ std::vector<double> band_widths(const std::string& file) {
   return h5::File::open_read(file).read<double>("profiles/band_width");
 }
 
-/// Least squares y = A p; the rms residual through `rms`.
-Eigen::VectorXd lsq(const Eigen::MatrixXd& A, const Eigen::VectorXd& y, double* rms) {
-  const Eigen::VectorXd p = A.colPivHouseholderQr().solve(y);
-  *rms = std::sqrt((A * p - y).squaredNorm() / double(y.size()));
-  return p;
-}
-
 } // namespace
 
 CaseOutput run_couette_cell(const CaseContext& ctx) {
@@ -81,9 +74,16 @@ CaseOutput run_couette_cell(const CaseContext& ctx) {
   const SlowRuns slow = slow_relaxation_runs(ctx, pre);
   const KickPlan kick = kick_plan(ctx.tier);
   std::vector<double> cl;
-  for (int r = 0; r < 2 * pre.replicas; ++r)
-    cl.push_back(
-        power_law_exponent(dem::replica_file(slow.kicked.file, r), kick.t_b, kick.duration));
+  for (int r = 0; r < 2 * pre.replicas; ++r) {
+    std::vector<double> t, sxz;
+    for (const auto& q :
+         read_stress_series(h5::File::open_read(dem::replica_file(slow.kicked.file, r))))
+      if (q.time >= kick.t_b - 1e-9 && q.time <= kick.duration + 1e-9) {
+        t.push_back(q.time);
+        sxz.push_back(0.5 * (q.total()(0, 2) + q.total()(2, 0)));
+      }
+    cl.push_back(relaxation_fits(t, sxz, kick.t_b).c_l);
+  }
   const Measurement c_l = replica_mean(cl);
   std::ostringstream c_p;
   c_p << c_l.value;
@@ -161,40 +161,26 @@ CaseOutput run_couette_cell(const CaseContext& ctx) {
   }
   o.values["torque_wall_vs_reaction_max_rel"] = {worst, 0};
   const double T_steady = q.wall[i_stop];
-  std::vector<double> x, y;
-  double T_b = 0;
+  std::vector<double> ts, y;
   for (std::size_t i = i_stop; i < q.t.size(); ++i) {
     const double s = q.t[i] - t_steady;
     if (s >= t_b - 1e-9) {
-      if (x.empty())
-        T_b = q.wall[i];
-      x.push_back(std::log(s / t_b));
+      ts.push_back(s);
       y.push_back(q.wall[i]);
     }
   }
-  const Eigen::Index n = Eigen::Index(x.size());
-  Eigen::MatrixXd A(n, 2), A2(n, 3);
-  Eigen::VectorXd ly(n), yy(n);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const double xi = x[std::size_t(i)];
-    A(i, 0) = A2(i, 0) = 1;
-    A(i, 1) = A2(i, 1) = xi;
-    A2(i, 2) = xi * xi;
-    ly(i) = std::log(y[std::size_t(i)]);
-    yy(i) = y[std::size_t(i)];
-  }
-  double rms_p = 0, rms_l = 0, rms_c = 0;
-  const Eigen::VectorXd pp = lsq(A, ly, &rms_p), pl = lsq(A, yy, &rms_l), pc = lsq(A2, ly, &rms_c);
+  const double T_b = y.front();
+  const RelaxationFits f = relaxation_fits(ts, y, t_b);
   o.values["torque_steady"] = {T_steady, 0};
   o.values["torque_fast_drop_fraction"] = {1.0 - T_b / T_steady, 0};
   o.values["torque_relative_decay_after_t_b"] = {1.0 - y.back() / T_b, 0};
-  o.values["torque_power_law_exponent"] = {-pp(1), 0};
-  o.values["torque_power_law_exponent_over_c_l"] = {-pp(1) / c_l.value, 0};
-  o.values["torque_log_law_coefficient"] = {-pl(1) / pl(0), 0};
-  o.values["torque_rms_residual_power"] = {rms_p, 0};
-  o.values["torque_rms_residual_log"] = {rms_l / pl(0), 0};
-  o.values["torque_ln_curvature"] = {pc(2), 0};
-  o.values["torque_ln_curvature_log_law_expectation"] = {-0.5 * pl(1) * pl(1) / (pl(0) * pl(0)), 0};
+  o.values["torque_power_law_exponent"] = {f.c_l, 0};
+  o.values["torque_power_law_exponent_over_c_l"] = {f.c_l / c_l.value, 0};
+  o.values["torque_log_law_coefficient"] = {f.c_log, 0};
+  o.values["torque_rms_residual_power"] = {f.rms_power, 0};
+  o.values["torque_rms_residual_log"] = {f.rms_log, 0};
+  o.values["torque_ln_curvature"] = {f.curvature, 0};
+  o.values["torque_ln_curvature_log_law_expectation"] = {-0.5 * f.c_log * f.c_log, 0};
 
   // Loops: lock-in of the torque against the angle over whole cycles after the first, on the
   // torque's own background (T = c0 + c1 (t - t_mid) + a sin + b cos). With
