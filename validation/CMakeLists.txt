@@ -6,7 +6,7 @@ add_library(enduring_validation case.cpp cases/registry.cpp cases/support.cpp
             cases/04_life_spans/driver.cpp cases/05_formation_breakage/driver.cpp
             cases/06_relaxation_time/driver.cpp cases/12_lammps_crosscheck/driver.cpp
             cases/preshear.cpp cases/08_oscillatory_shear/driver.cpp
-            cases/10_slow_relaxation/driver.cpp cases/branches.cpp
+            cases/10_slow_relaxation/driver.cpp cases/branches.cpp cases/calibration.cpp
             cases/09_law_vs_dem/driver.cpp cases/11_couette_cell/driver.cpp)
 target_link_libraries(enduring_validation PUBLIC enduring::common enduring::dem enduring::dem_run
                                           enduring::coupling

@@ -1,6 +1,7 @@
 // Case 09: the law calibrated on cases 02 and 06 predicts cases 07 and 08 (README.md). Status
 // `info`: the errors are findings about the closure, not criteria to tune it to.
 #include "validation/cases/branches.hpp"
+#include "validation/cases/calibration.hpp"
 #include "validation/cases/drivers.hpp"
 #include "validation/cases/preshear.hpp"
 #include "validation/cases/support.hpp"

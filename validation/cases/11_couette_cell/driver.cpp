@@ -2,6 +2,7 @@
 // the inner cylinder stops, torque-angle loops under oscillation, the shear band at three
 // refinements.
 #include "validation/cases/branches.hpp"
+#include "validation/cases/calibration.hpp"
 #include "validation/cases/drivers.hpp"
 #include "validation/cases/preshear.hpp"
 #include "validation/cases/support.hpp"
