@@ -47,6 +47,10 @@ struct Observables {
   double shear_rate = 0.0; ///< gamma_dot(time)
   double volume = 0.0;
   StressSample stress; ///< contact and kinetic parts of sigma (common/ convention)
+  /// The normal dashpots' part of stress.contact (Eq. 8 second term: the viscous stress in
+  /// phase with the strain rate; with tension forbidden it includes the clipped force). The
+  /// tangential dashpot (off by default) stays in the rest.
+  Mat3 contact_dashpot = Mat3::Zero();
   std::size_t particles = 0;
   std::size_t contacts = 0;
   double coordination = 0.0;          ///< 2 contacts / particles

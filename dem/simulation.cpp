@@ -25,6 +25,7 @@ namespace enduring::dem {
 
 void Simulation::Tally::add(const Tally& o) {
   moment += o.moment;
+  dashpot_moment += o.dashpot_moment;
   contacts += o.contacts;
   elastic_normal += o.elastic_normal;
   elastic_tangential += o.elastic_tangential;
@@ -659,13 +660,14 @@ void Simulation::allow_simd(bool on) {
 
 Simulation::Tally Simulation::contact_sums() const {
   Tally y = last_;
-  y.moment = Mat3::Zero();
+  y.moment = y.dashpot_moment = Mat3::Zero();
   y.elastic_normal = y.elastic_tangential = 0.0;
   const double hertz = config_.contact.exponent != 1.0;
   table_.for_each_active([&](std::size_t i, std::size_t j, const StoredContact& st,
                              const Vec3* ft) {
     const ContactSample c = last_sample(i, j, st, ft);
     y.moment += c.force * c.branch.transpose();
+    y.dashpot_moment -= (c.fn_total - c.fn_spring) * c.normal * c.branch.transpose();
     y.elastic_normal += (hertz ? 0.4 : 0.5) * c.fn_spring * c.overlap;
     const double inv_rpair = 0.5 * (hot_[i].inv_radius + hot_[j].inv_radius);
     y.elastic_tangential +=
@@ -735,6 +737,7 @@ Observables Simulation::observables() const {
   o.coordination = o.particles ? 2.0 * double(o.contacts) / double(o.particles) : 0.0;
   o.stress.time = o.time;
   o.stress.contact = y.moment / o.volume;
+  o.contact_dashpot = y.dashpot_moment / o.volume;
   for (std::size_t i = 0; i < system_.size(); ++i) {
     const Vec3& u = system_.velocity[i];
     o.stress.kinetic += kinetic_stress(system_.mass[i], u, o.volume);

@@ -80,6 +80,9 @@ public:
   /// Sums over the contacts of one force evaluation.
   struct Tally {
     Mat3 moment = Mat3::Zero(); ///< sum f_{a<-b} (x) (x_b - x_a)
+    /// The normal dashpot's part of `moment` (Eq. 8 second term, and the clipped part when
+    /// tension is forbidden); filled by contact_sums() only, not by the pair loop.
+    Mat3 dashpot_moment = Mat3::Zero();
     std::size_t contacts = 0;
     double elastic_normal = 0.0, elastic_tangential = 0.0;
     double dissipated_normal = 0.0, dissipated_tangential = 0.0, dissipated_sliding = 0.0,

@@ -7,6 +7,7 @@
 #include "dem/run/run_file.hpp"
 #include "dem/stats/age_statistics.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -87,6 +88,16 @@ void merge_replicas(const std::vector<std::string>& replicas, const std::string&
     mean_sem(x, mean, sem);
     merged.write("series/" + name, mean);
     merged.write("series_sem/" + name, sem);
+  }
+  if (std::all_of(files.begin(), files.end(),
+                  [](const h5::File& f) { return f.has("series/sigma_contact_dashpot"); })) {
+    std::vector<std::vector<double>> x;
+    for (const auto& f : files)
+      x.push_back(f.read<double>("series/sigma_contact_dashpot"));
+    mean_sem(x, mean, sem);
+    const hsize_t n = time0.size();
+    merged.write("series/sigma_contact_dashpot", mean, {n, 3, 3});
+    merged.write("series_sem/sigma_contact_dashpot", sem, {n, 3, 3});
   }
   merged.write("stress/time", time0);
   merged.write("stress_sem/time", time0);

@@ -61,6 +61,11 @@ RunFileWriter::RunFileWriter(const std::string& path, const std::string& resolve
                      "t = 0; kinetic energies use peculiar velocities");
   for (const auto& n : series_names())
     series_.emplace(n, g.series(n, {}));
+  dashpot_ = std::make_unique<h5::Series>(g.series("sigma_contact_dashpot", {3, 3}));
+  g.attr("sigma_contact_dashpot",
+         "the normal dashpots' part of stress/contact (Eq. 8 second term; with tension "
+         "forbidden it includes the clipped force), row-major 3x3 per sample; the "
+         "tangential dashpot (off by default) is not split off");
   last_time_ = sim.time();
 }
 
@@ -75,6 +80,10 @@ RunFileWriter::RunFileWriter(const std::string& path, std::size_t rows, std::siz
     h5::Series s = g.reopen_series(n);
     s.truncate(rows);
     series_.emplace(n, std::move(s));
+  }
+  if (g.has("sigma_contact_dashpot")) { // absent in files written before it existed
+    dashpot_ = std::make_unique<h5::Series>(g.reopen_series("sigma_contact_dashpot"));
+    dashpot_->truncate(rows);
   }
   for (std::size_t k = snapshots;; ++k) {
     char name[32];
@@ -115,6 +124,13 @@ void RunFileWriter::sample(const Simulation& sim) {
   for (auto& [name, s] : series_)
     s.append(&row.at(name));
   stress_->append(o.stress);
+  if (dashpot_) {
+    double d[9];
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        d[3 * i + j] = o.contact_dashpot(i, j);
+    dashpot_->append(d);
+  }
   last_time_ = o.time;
   last_formed_ = o.formed;
   last_broken_ = o.broken;
@@ -173,6 +189,9 @@ void export_series_csv(const std::string& run_file, const std::string& csv_file)
   for (const auto& n : series_names())
     cols[n] = f.read<double>("series/" + n);
   const auto stress = read_stress_series(f);
+  const bool dashpot = f.has("series/sigma_contact_dashpot");
+  const std::vector<double> sd =
+      dashpot ? f.read<double>("series/sigma_contact_dashpot") : std::vector<double>{};
   const std::string part = csv_file + ".part";
   {
     std::ofstream o(part);
@@ -185,7 +204,10 @@ void export_series_csv(const std::string& run_file, const std::string& csv_file)
         o << "sigma_contact_" << c[i] << c[j] << ',';
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j)
-        o << "sigma_kinetic_" << c[i] << c[j] << (i == 2 && j == 2 ? "\n" : ",");
+        o << "sigma_kinetic_" << c[i] << c[j] << (i == 2 && j == 2 && !dashpot ? "\n" : ",");
+    for (int i = 0; dashpot && i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        o << "sigma_contact_dashpot_" << c[i] << c[j] << (i == 2 && j == 2 ? "\n" : ",");
     for (std::size_t r = 0; r < stress.size(); ++r) {
       for (const auto& n : series_names())
         o << cols[n][r] << ',';
@@ -194,7 +216,9 @@ void export_series_csv(const std::string& run_file, const std::string& csv_file)
           o << stress[r].contact(i, j) << ',';
       for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j)
-          o << stress[r].kinetic(i, j) << (i == 2 && j == 2 ? "\n" : ",");
+          o << stress[r].kinetic(i, j) << (i == 2 && j == 2 && !dashpot ? "\n" : ",");
+      for (int k = 0; dashpot && k < 9; ++k)
+        o << sd[9 * r + std::size_t(k)] << (k == 8 ? "\n" : ",");
     }
   }
   std::filesystem::rename(part, csv_file);

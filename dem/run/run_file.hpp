@@ -52,6 +52,7 @@ private:
   h5::File file_;
   std::unique_ptr<StressSeriesWriter> stress_;
   std::map<std::string, h5::Series> series_;
+  std::unique_ptr<h5::Series> dashpot_; ///< series/sigma_contact_dashpot
   std::size_t rows_ = 0, snapshots_ = 0;
   double last_time_ = 0.0;
   std::uint64_t last_formed_ = 0, last_broken_ = 0;

@@ -3,6 +3,9 @@
 # accumulates (the run file's /stress/contact) and to a brute-force recomputation from the
 # snapshots' contact lists, sum f (x) branch / V, to round-off. The statistics sample at the
 # three snapshot times 2, 2.01 and 2.02 (their window), so the spectrum is the mean of three.
+# Issue #7 case 08: the run file's normal-dashpot part of the contact stress
+# (series/sigma_contact_dashpot) equals the snapshots' sum -fn_dashpot n (x) branch / V and the
+# spectrum's S_dashpot summed over ages (the smoke suite tests the dashpots' viscous sign).
 set -eu
 enduring=$1
 work=$(mktemp -d)
@@ -38,22 +41,31 @@ import h5py, numpy as np, sys
 f = h5py.File("s.h5", "r")
 V = f["constants"].attrs["volume"]
 ts = f["stress/time"][()]
-brute, loop = [], []
+brute, loop, dash_brute, dash_series = [], [], [], []
+sd = f["series/sigma_contact_dashpot"][()]
+assert sd.shape == (len(ts), 3, 3), sd.shape
 for k in ["0000", "0001", "0002"]:
     g = f["snapshots/" + k]
     brute.append(np.einsum("ni,nj->ij", g["contact_force"][()], g["contact_branch"][()]) / V)
     j = int(np.argmin(abs(ts - g.attrs["time"])))
     assert abs(ts[j] - g.attrs["time"]) < 1e-12
     loop.append(f["stress/contact"][()][j])
+    b = g["contact_branch"][()]
+    n = b / np.linalg.norm(b, axis=1)[:, None]
+    dash_brute.append(np.einsum("ni,nj->ij", -g["contact_fn_dashpot"][()][:, None] * n, b) / V)
+    dash_series.append(sd[j])
     assert len(g["contact_force"]) > 100, "too few contacts for a meaningful check"
 g = f["age_statistics"]
 assert g.attrs["sample_instants"] == 3
 spectrum = g["spectrum/S"][()].reshape(-1, 3, 3).sum(axis=0)
+spectrum_dashpot = g["spectrum/S_dashpot"][()].reshape(-1, 3, 3).sum(axis=0)
 scale = np.max(abs(spectrum))
 errors = {
     "snapshot vs force loop": max(np.max(abs(b - l)) for b, l in zip(brute, loop)) / scale,
     "spectrum vs snapshots": np.max(abs(spectrum - sum(brute) / 3)) / scale,
     "spectrum vs force loop": np.max(abs(spectrum - sum(loop) / 3)) / scale,
+    "dashpot series vs snapshots": max(np.max(abs(b - l)) for b, l in zip(dash_brute, dash_series)) / scale,
+    "dashpot series vs spectrum": np.max(abs(spectrum_dashpot - sum(dash_series) / 3)) / scale,
 }
 for k, v in errors.items():
     print(k, "relative difference", v)
