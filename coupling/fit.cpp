@@ -2,11 +2,14 @@
 
 #include "common/error.hpp"
 #include "common/hdf5.hpp"
+#include "common/schedule.hpp"
+#include "common/stress.hpp"
 #include "coupling/law_prm.hpp"
 
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <complex>
 #include <iomanip>
@@ -315,6 +318,52 @@ Mat3 cohort_rotation(ObjectiveRate rate, double shear_rate, double age) {
   return spin_rotation(skew(simple_shear_L(shear_rate)), age);
 }
 
+// ------------------------------------------------------- oscillatory linear response
+
+// Derivation (docs/theory.md 10.6): a strain gamma_hat e^{i w t} superposed on the steady state
+// at gamma_dot_ref loads a contact of bin m at kappa_m i w gamma_hat e^{i w t}, kappa_m = half
+// the (xz, xz) Mandel entry of the bin's stiffness turned to the spatial frame by the cohort
+// rotation at the bin's mean age. The oscillating stress density of age a, s(a) e^{i w t}, obeys
+// ds/da = -(r_S + i w) s + p(a) kappa i w (the steady equation with r_S -> r_S + i w and no
+// spin: the strain amplitude is small), s(0) = 0 (the onset stress and the rate-dependent long-
+// age rates follow |gamma_dot|, whose harmonics are even: nothing at w). So the bins integrate
+// exactly as in the steady state: own part G2(-(r_S + i w), -r_g, h), carried part
+// decayed(r_S + i w, r_g, h) passing through later bins with E1(-(r_S + i w), h).
+
+/// Per unit stiffness scale of each bin: its contribution to G* = G' + i G''.
+Eigen::VectorXcd modulus_basis(const Parameters& q, const std::vector<Mat6>& G, double rate,
+                               double period) {
+  const SteadyInputs in = inputs_of(q, rate, nullptr);
+  const SteadyBasis b = steady_basis(in);
+  const AgePartition& part = q.partition;
+  const std::size_t K = part.size();
+  const double w = 2.0 * 3.14159265358979323846 / period;
+  const cd iw(0.0, w);
+  std::vector<double> p0(K), h(K);
+  double pop = in.nu;
+  for (std::size_t k = 0; k < K; ++k) {
+    p0[k] = pop;
+    h[k] = k + 1 == K ? inf : part.upper(k) - part.lower(k);
+    pop *= k + 1 < K ? std::exp(-in.rg[k] * h[k]) : 0.0;
+  }
+  Eigen::VectorXcd out = Eigen::VectorXcd::Zero(long(K));
+  for (std::size_t m = 0; m < K; ++m) {
+    const Mat6 M = mandel::rotation(cohort_rotation(q.objective_rate, rate, b.mean_age[m]));
+    const double kappa = 0.5 * (M * G[m] * M.transpose())(4, 4);
+    const cd s = in.rs[m] + iw, load = p0[m] * kappa * iw;
+    out(long(m)) += load * G2(-s, cd(-in.rg[m]), h[m]);
+    if (m + 1 == K)
+      continue;
+    cd f = load * decayed(s, cd(in.rg[m]), h[m]);
+    for (std::size_t k = m + 1; k < K && std::abs(f) > 0.0; ++k) {
+      const cd sk = in.rs[k] + iw;
+      out(long(m)) += f * E1(-sk, h[k]);
+      f *= k + 1 < K ? std::exp(-sk * h[k]) : cd(0.0);
+    }
+  }
+  return out;
+}
+
 // ------------------------------------------------------------------ statistics
 
 /// The normal quantile at probability q in (0, 1) (Newton on erf).
@@ -497,7 +546,130 @@ CalibrationRun forward_run(const Parameters& p, double shear_rate,
   return r;
 }
 
+std::complex<double> complex_modulus(const Parameters& p, double reference_rate, double period) {
+  p.validate();
+  if (!(reference_rate > 0.0 && period > 0.0))
+    throw std::invalid_argument("complex_modulus: reference rate and period > 0");
+  const Eigen::VectorXcd basis = modulus_basis(p, unit_stiffness_of(p), reference_rate, period);
+  cd g = 0.0;
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    g += p.stiffness_scale[k] * basis(long(k));
+  return g;
+}
+
+OscillationRun forward_oscillation(const Parameters& p, double reference_rate, double period,
+                                   double amplitude) {
+  const cd g = complex_modulus(p, reference_rate, period);
+  OscillationRun o;
+  o.source = "forward model, T = " + show(period);
+  o.period = period;
+  o.amplitude = amplitude;
+  o.reference_rate = reference_rate;
+  o.storage = g.real();
+  o.loss = g.imag();
+  return o;
+}
+
+std::vector<std::pair<double, double>> lock_in_cycles(const std::vector<double>& time,
+                                                      const std::vector<double>& sxz, double t0,
+                                                      double period, double g0, int cycles) {
+  const double w = 2.0 * 3.14159265358979323846 / period, gamma0 = g0 / w;
+  std::vector<std::pair<double, double>> out;
+  for (int c = 1; c < cycles; ++c) {
+    const double a = c * period, b = (c + 1) * period, tm = 0.5 * (a + b);
+    std::vector<std::array<double, 5>> rows;
+    for (std::size_t i = 0; i < time.size() && i < sxz.size(); ++i) {
+      const double t = time[i] - t0;
+      if (t >= a - 1e-12 * period && t < b - 1e-9 * period)
+        rows.push_back({1.0, (t - tm) / period, std::sin(w * t), std::cos(w * t), sxz[i]});
+    }
+    if (rows.size() < 8)
+      continue;
+    Eigen::MatrixXd A(long(rows.size()), 4);
+    Eigen::VectorXd y(long(rows.size()));
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      for (int k = 0; k < 4; ++k)
+        A(long(i), k) = rows[i][std::size_t(k)];
+      y(long(i)) = rows[i][4];
+    }
+    const Eigen::VectorXd x = A.colPivHouseholderQr().solve(y);
+    out.push_back({-x(3) / gamma0, x(2) / gamma0});
+  }
+  return out;
+}
+
 // ------------------------------------------------------------------------ reading
+
+OscillationRun read_oscillation_run(const std::string& path, double reference_rate) {
+  h5::quiet_errors();
+  h5::File file = [&] {
+    try {
+      return h5::File::open_read(path);
+    } catch (const h5::Error&) {
+      throw InputError(path + ": cannot open it as an HDF5 run file");
+    }
+  }();
+  std::string missing;
+  for (const char* d : {"stress/time", "stress/contact", "stress/kinetic"})
+    if (!file.has(d))
+      missing += (missing.empty() ? "/" : ", /") + std::string(d);
+  if (!(file.has("constants") && file.open_group("constants").has_attr("schedule")))
+    missing += (missing.empty() ? "" : ", ") + std::string("/constants@schedule");
+  if (!missing.empty())
+    throw InputError(path + ": missing " + missing +
+                     " (enduring fit --oscillation needs the stress series of an `enduring dem` "
+                     "run with an oscillate segment)");
+  const Schedule sched = Schedule::parse(file.open_group("constants").attr_string("schedule"));
+  std::size_t seg = sched.segments().size();
+  for (std::size_t i = 0; i < sched.segments().size(); ++i)
+    if (sched.segments()[i].kind == SegmentKind::oscillate) {
+      seg = i;
+      break;
+    }
+  if (seg == sched.segments().size())
+    throw InputError(path + ": /constants@schedule", sched.to_string(),
+                     "a schedule with an oscillate segment (enduring fit --oscillation)");
+  const Segment& s = sched.segments()[seg];
+  if (std::abs(s.phase) > 0.0)
+    throw InputError(path + ": oscillate phase", show(s.phase),
+                     "0 (the lock-in assumes gamma_dot = A sin(2 pi t / T))");
+  const int cycles = int(std::floor(s.cycles + 1e-9));
+  const std::vector<StressSample> series = read_stress_series(file);
+  std::vector<double> t, sxz;
+  for (const auto& x : series) {
+    t.push_back(x.time);
+    const Mat3 m = x.total();
+    sxz.push_back(0.5 * (m(0, 2) + m(2, 0)));
+  }
+  const auto cyc = lock_in_cycles(t, sxz, sched.start_of(seg), s.period, s.amplitude, cycles);
+  if (cyc.size() < 2)
+    throw InputError(path + ": /stress", std::to_string(t.size()) + " samples",
+                     "at least 8 samples per cycle in 2 or more whole cycles after the first "
+                     "(period " +
+                         show(s.period) + ", " + std::to_string(cycles) + " cycles)");
+  OscillationRun o;
+  o.source = path;
+  o.period = s.period;
+  o.amplitude = s.amplitude;
+  o.reference_rate = reference_rate > 0.0 ? reference_rate : std::abs(s.amplitude);
+  o.cycles = int(cyc.size());
+  auto mean_se = [&](bool loss, double& mean, double& se) {
+    double sum = 0.0, sq = 0.0;
+    for (const auto& c : cyc)
+      sum += loss ? c.second : c.first;
+    mean = sum / double(cyc.size());
+    for (const auto& c : cyc)
+      sq += std::pow((loss ? c.second : c.first) - mean, 2);
+    se = std::sqrt(sq / double(cyc.size() - 1) / double(cyc.size()));
+  };
+  mean_se(false, o.storage, o.storage_error);
+  mean_se(true, o.loss, o.loss_error);
+  if (!(o.storage_error > 0.0 && o.loss_error > 0.0))
+    throw InputError(path + ": lock-in",
+                     "zero scatter over " + std::to_string(o.cycles) + " cycles",
+                     "a measured run (the standard errors come from the cycle-to-cycle scatter)");
+  return o;
+}
 
 CalibrationRun read_calibration_run(const std::string& path) {
   h5::quiet_errors();
@@ -1002,12 +1174,40 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   Eigen::MatrixXd ray_vecs(6, long(nray));
   for (std::size_t r = 0; r < nray; ++r)
     ray_vecs.col(long(r)) = -mandel::vec(c.onset_rays[r]);
-  const long m2 = long(data.rows.size());
+  // Rows: the spectrum's components, then G' and G'' of each oscillation (docs/theory.md 10.6:
+  // linear in the stiffness scales, nothing from q_k or the onset stress).
+  const std::size_t no = o.oscillations.size();
+  for (const OscillationRun& x : o.oscillations)
+    if (!(x.period > 0.0 && x.reference_rate > 0.0 && x.storage_error > 0.0 && x.loss_error > 0.0 &&
+          std::isfinite(x.storage) && std::isfinite(x.loss)))
+      throw InputError(x.source + ": oscillation datum",
+                       "T = " + show(x.period) + ", G' = " + show(x.storage) + " +- " +
+                           show(x.storage_error) + ", G'' = " + show(x.loss) + " +- " +
+                           show(x.loss_error),
+                       "a period > 0, a reference rate > 0 and finite moduli with errors > 0");
+  // G'' is fitted only on request (o.fit_loss_modulus): the law's cohorts are Maxwell elements,
+  // so its viscosity at high frequency can only come from bins with u_k >> omega, while the
+  // DEM's G'' ~ 1.6 omega there is the contact dashpots of every age (docs/theory.md 10.6).
+  const long per = o.fit_loss_modulus ? 2 : 1;
+  const long ms = long(data.rows.size()), m2 = ms + per * long(no);
   std::vector<SteadyCache> caches; // per run: the bin integrals of the last rates
   auto design = [&](const Eigen::VectorXd& th, Eigen::MatrixXd& A, Eigen::VectorXd& b) {
     const Parameters q = c.parameters_of(th);
     A.resize(m2, long(nlin));
     b.resize(m2);
+    for (std::size_t j = 0; j < no; ++j) {
+      const OscillationRun& x = o.oscillations[j];
+      const Eigen::VectorXcd g = modulus_basis(q, c.unit_stiffness, x.reference_rate, x.period);
+      const long r = ms + per * long(j);
+      A.row(r).setZero();
+      A.block(r, 0, 1, long(K)) = g.real().transpose() / x.storage_error;
+      b(r) = x.storage / x.storage_error;
+      if (per == 2) {
+        A.row(r + 1).setZero();
+        A.block(r + 1, 0, 1, long(K)) = g.imag().transpose() / x.loss_error;
+        b(r + 1) = x.loss / x.loss_error;
+      }
+    }
     std::vector<SteadyBasis> bases;
     for (std::size_t j = 0; j < J; ++j) {
       const SteadyInputs in = inputs_of(q, runs[j].shear_rate, &c.unit_stiffness);
@@ -1015,7 +1215,7 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
         caches.emplace_back(in);
       bases.push_back(caches[j].basis(in));
     }
-    for (long i = 0; i < m2; ++i) {
+    for (long i = 0; i < ms; ++i) {
       const auto& row = data.rows[std::size_t(i)];
       const SteadyBasis& B = bases[row.run];
       const long mr = 6 * long(row.bin) + row.comp;
@@ -1072,6 +1272,26 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     return P;
   };
   Projection cur = project(with_q(v));
+  if (no > 0) {
+    // With oscillations the residual has several minima in the unloading rates (a bin's g_k/u_k
+    // fixed by the spectrum, its u_k above or below each omega): a coordinate search over a
+    // log grid from the cap down by 1e6 (half decades), two sweeps, picks the start of the
+    // Levenberg-Marquardt iteration (docs/theory.md 10.6).
+    for (int sweep = 0; sweep < 2; ++sweep)
+      for (long i = 0; i < nf; ++i) {
+        if (qfree[std::size_t(i)] >= ns)
+          continue;
+        for (int gi = 0; gi <= 12; ++gi) {
+          Eigen::VectorXd w = v;
+          w(i) = std::max(lower(i), upper(i) * std::pow(10.0, -0.5 * gi));
+          Projection trial = project(with_q(w));
+          if (trial.chi2 < cur.chi2) {
+            v = w;
+            cur = std::move(trial);
+          }
+        }
+      }
+  }
   {
     double lambda = 1e-3;
     for (std::size_t it = 0; it < 100 && nf > 0; ++it) {
@@ -1177,11 +1397,18 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   for (std::size_t i = nqf; i < p2.size(); ++i)
     J2.col(long(i)) = A.col(p2[i] - long(lin));
   Residual res2{"stress spectrum S_k, 6 components per bin and run"};
-  res2.points = std::size_t(m2);
+  res2.points = std::size_t(ms);
   res2.parameters = p2.size();
-  res2.chi2 = cur.chi2;
+  res2.chi2 = cur.r.head(ms).squaredNorm();
+  Residual res_osc{"oscillatory moduli G', G'' (stage 2, shares its parameters)"};
+  Residual res_loss{"oscillatory loss modulus G'' (check, not fitted)"};
+  res_loss.fitted = false;
+  res_osc.points = std::size_t(per) * no;
+  res_osc.chi2 = cur.r.tail(per * long(no)).squaredNorm();
+  if (per == 1)
+    res_osc.quantity = "oscillatory storage modulus G' (stage 2, shares its parameters)";
   const long dof2 = m2 - long(p2.size());
-  const double birge2 = dof2 > 0 ? std::max(1.0, res2.chi2 / double(dof2)) : 1.0;
+  const double birge2 = dof2 > 0 ? std::max(1.0, cur.chi2 / double(dof2)) : 1.0;
   // (J^T J)^-1 J^T: the linear response of the stage-2 parameters to the residual.
   Eigen::MatrixXd response = Eigen::MatrixXd::Zero(long(p2.size()), m2);
   Eigen::MatrixXd C2 = Eigen::MatrixXd::Zero(long(n2), long(n2));
@@ -1333,6 +1560,41 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     }
   c.residuals.push_back(res_n);
   c.residuals.push_back(res_d);
+  if (no > 0)
+    c.residuals.push_back(res_osc);
+  // The law's moduli at the oscillation periods with errors from the covariance (central
+  // differences of the parameter vector at 1e-4 relative).
+  c.oscillations = o.oscillations;
+  for (const OscillationRun& x : o.oscillations) {
+    auto g = [&](const Eigen::VectorXd& th) {
+      Parameters q = c.parameters_of(th);
+      const Eigen::VectorXcd b = modulus_basis(q, c.unit_stiffness, x.reference_rate, x.period);
+      cd sum = 0.0;
+      for (std::size_t k = 0; k < K; ++k)
+        sum += q.stiffness_scale[k] * b(long(k));
+      return sum;
+    };
+    const cd g0 = g(theta);
+    Eigen::VectorXd jr = Eigen::VectorXd::Zero(long(n)), ji = jr;
+    for (long i = 0; i < long(n); ++i) {
+      if (!(C(i, i) > 0.0))
+        continue;
+      const double h = 1e-4 * std::max(std::abs(theta(i)), std::sqrt(C(i, i)));
+      Eigen::VectorXd tp = theta, tm = theta;
+      tp(i) += h;
+      tm(i) -= h;
+      const cd d = (g(tp) - g(tm)) / (2.0 * h);
+      jr(i) = d.real();
+      ji(i) = d.imag();
+    }
+    c.modulus.push_back(g0);
+    c.modulus_error.push_back(
+        cd(std::sqrt(std::max(0.0, jr.dot(C * jr))), std::sqrt(std::max(0.0, ji.dot(C * ji)))));
+    res_loss.chi2 += std::pow((g0.imag() - x.loss) / x.loss_error, 2);
+    ++res_loss.points;
+  }
+  if (no > 0 && per == 1)
+    c.residuals.push_back(res_loss);
 
   c.noise_limited.assign(K, false);
   for (std::size_t k = 0; k < K; ++k) {
@@ -1429,6 +1691,19 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
       << "\n";
   for (const auto& note : c.notes)
     rep << "  note: " << note << "\n";
+  for (std::size_t j = 0; j < no; ++j) {
+    const OscillationRun& x = o.oscillations[j];
+    rep << "  oscillation T = " << show(x.period, 4)
+        << " (about gamma_dot = " << show(x.reference_rate, 3) << ", " << x.cycles
+        << " cycles): G' data " << show(x.storage, 5) << " +- " << show(x.storage_error, 2)
+        << ", law " << show(c.modulus[j].real(), 5) << " +- " << show(c.modulus_error[j].real(), 2)
+        << "; G'' data " << show(x.loss, 5) << " +- " << show(x.loss_error, 2) << ", law "
+        << show(c.modulus[j].imag(), 5) << " +- " << show(c.modulus_error[j].imag(), 2) << "\n";
+  }
+  if (no == 0)
+    rep << "  no oscillation datum (--oscillation): the stiffness scales of bins in local "
+           "equilibrium (u_k at its cap) are measured only as g_k/u_k, so the law's "
+           "high-frequency modulus is not calibrated\n";
   rep << "  not calibrated (steady shear cannot measure them): c_p = " << show(p.c_p)
       << ", c_f = " << show(p.c_f) << " (Eqs. 24-25; --c-p, --c-f)\n";
   c.report = rep.str();

@@ -12,6 +12,9 @@
 //     for given (u_k, c_S) the law's steady spectrum is linear in the per-bin stiffness scales
 //     g_k and the onset stress, fitted by non-negative least squares (Lawson-Hanson) with
 //     g_k >= 0 and a compressive onset; Levenberg-Marquardt over (ln u_k, ln 1/c_S) outside.
+// Optionally (--oscillation) stage 2 also fits the storage moduli G' of oscillatory runs (the
+// law's linear response about its steady state, linear in g_k): they fix g_k and u_k of bins in
+// local equilibrium, which the steady spectrum measures only as g_k/u_k (docs/theory.md 10.6).
 // The parameter covariance is the weighted-LS covariance of each stage (scaled by chi2/dof when
 // that exceeds 1), with the uncertainty of stage 1 propagated into stage 2 by its Jacobian.
 //
@@ -23,6 +26,7 @@
 
 #include <Eigen/Dense>
 
+#include <complex>
 #include <limits>
 #include <string>
 #include <vector>
@@ -55,6 +59,43 @@ struct CalibrationRun {
 /// attribute and value that cannot be used (e.g. a window without shear).
 CalibrationRun read_calibration_run(const std::string& path);
 
+/// The transient datum that fixes the stiffness scales (docs/theory.md 10.6): a DEM run that
+/// oscillates gamma_dot = A sin(2 pi t / T) from a sheared state (case 08), locked in over whole
+/// cycles 1 ... C-1 of the replica-mean sigma_xz (background c0 + c1 t removed per cycle):
+/// G' (in phase with the strain) and G'' (with the rate), their standard errors over cycles.
+struct OscillationRun {
+  std::string source;
+  double period = 0.0, amplitude = 0.0; ///< T, A (the run's oscillate segment)
+  /// The steady shear whose populations and rates the law's linear response is taken about
+  /// (the pre-shear of case 08); set by `--oscillation-rate`, default the rate amplitude.
+  double reference_rate = 0.0;
+  double storage = 0.0, storage_error = 0.0, loss = 0.0, loss_error = 0.0;
+  int cycles = 0; ///< cycles locked in
+};
+
+/// Reads an oscillation run file (/stress, /constants@schedule with one oscillate segment).
+/// Throws InputError naming what is missing or what cannot be used. reference_rate <= 0: the
+/// rate amplitude.
+OscillationRun read_oscillation_run(const std::string& path, double reference_rate = 0.0);
+
+/// The law's complex modulus G' + i G'' in sigma_xz for a small oscillatory simple shear of
+/// period T superposed on its steady state at reference_rate (populations, rates and cohort
+/// frames of that steady state; docs/theory.md 10.6). Exact for the law's continuous
+/// equations without the tension clamp, to first order in the strain amplitude.
+std::complex<double> complex_modulus(const Parameters& p, double reference_rate, double period);
+
+/// A measured oscillation without noise: the law's complex modulus (the forward model).
+OscillationRun forward_oscillation(const Parameters& p, double reference_rate, double period,
+                                   double amplitude = 0.1);
+
+/// Lock-in of a stress series over whole cycles (the same as validation case 08): per cycle
+/// c = 1 ... cycles-1 of an oscillation gamma_dot = g0 sin(w (t - t0)), the least-squares fit
+/// sigma_xz = c0 + c1 (t - t_mid) + a sin + b cos gives G' = -b/gamma_0, G'' = a/gamma_0
+/// (gamma_0 = g0/w). Returns per cycle {G', G''}.
+std::vector<std::pair<double, double>> lock_in_cycles(const std::vector<double>& time,
+                                                      const std::vector<double>& sxz, double t0,
+                                                      double period, double g0, int cycles);
+
 struct CalibrationOptions {
   static constexpr double nan = std::numeric_limits<double>::quiet_NaN();
   double long_age = nan; ///< first age of the long bins (Eq. 23); NaN: the runs' Tail start
@@ -75,6 +116,11 @@ struct CalibrationOptions {
   bool fit_stress_weissenberg = true;
   /// Collisional pressure rates q_k >= 0 fitted with the stiffness scales (false: none).
   bool fit_pressure = true;
+  /// Oscillatory moduli fitted with the spectrum in stage 2 (they fix the stiffness scales and
+  /// unloading rates that the steady spectrum only measures as ratios; docs/theory.md 10.6).
+  std::vector<OscillationRun> oscillations;
+  /// Fit G'' of the oscillations too (false: G' only, G'' is reported as a check).
+  bool fit_loss_modulus = false;
 };
 
 /// Goodness of fit of one measured quantity.
@@ -120,7 +166,10 @@ struct Calibration {
   std::vector<std::string> sources;
   double confidence = 0.95;
 
-  std::vector<Mat6> unit_stiffness; ///< per bin, the law's stiffness at scale 1
+  std::vector<Mat6> unit_stiffness;                ///< per bin, the law's stiffness at scale 1
+  std::vector<OscillationRun> oscillations;        ///< the oscillation data fitted (if any)
+  std::vector<std::complex<double>> modulus;       ///< the law's G' + i G'' at their periods
+  std::vector<std::complex<double>> modulus_error; ///< standard errors (real, imaginary)
 
   /// The law's parameters for a parameter vector (the structure of this calibration; not
   /// validated, so that finite-difference neighbours of theta can be evaluated).

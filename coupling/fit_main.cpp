@@ -5,7 +5,10 @@
 // --tangential-ratio X, --c-p X, --c-f X, --min-shear-rate X, --stress-rate measured|population,
 // --unloading fit|none, --stress-weissenberg fit|c_s, --collisional-pressure fit|none,
 // --check RUN.h5 (a held-out run: the
-// calibrated law's prediction against it), --quiet.
+// calibrated law's prediction against it), --oscillation RUN.h5 (repeatable: an oscillatory run
+// whose lock-in moduli G', G'' fix the stiffness scales, docs/theory.md 10.6),
+// --oscillation-rate X (the steady shear rate the oscillations start from; default their rate
+// amplitude), --oscillation-loss check|fit (G'' a check, the default, or fitted too), --quiet.
 #include "common/error.hpp"
 #include "common/hdf5.hpp"
 #include "coupling/fit.hpp"
@@ -34,7 +37,8 @@ double number(const std::string& key, const std::string& text) {
 
 int fit_main(const std::vector<std::string>& args) {
   try {
-    std::vector<std::string> files, checks;
+    std::vector<std::string> files, checks, oscillations;
+    double oscillation_rate = 0.0;
     std::string output;
     CalibrationOptions o;
     bool quiet = false;
@@ -87,7 +91,18 @@ int fit_main(const std::vector<std::string>& args) {
         o.fit_pressure = v == "fit";
       } else if (a == "--check")
         checks.push_back(value());
-      else if (a == "--quiet")
+      else if (a == "--oscillation")
+        oscillations.push_back(value());
+      else if (a == "--oscillation-loss") {
+        const std::string v = value();
+        if (v != "fit" && v != "check")
+          throw InputError(a, v, "fit or check");
+        o.fit_loss_modulus = v == "fit";
+      } else if (a == "--oscillation-rate") {
+        oscillation_rate = number(a, value());
+        if (!(oscillation_rate > 0.0))
+          throw InputError(a, args[i], "a shear rate > 0");
+      } else if (a == "--quiet")
         quiet = true;
       else if (!a.empty() && a[0] == '-')
         throw InputError(a, "", "an option of enduring fit (enduring fit --help)");
@@ -99,6 +114,8 @@ int fit_main(const std::vector<std::string>& args) {
     std::vector<CalibrationRun> runs;
     for (const auto& f : files)
       runs.push_back(read_calibration_run(f));
+    for (const auto& f : oscillations)
+      o.oscillations.push_back(read_oscillation_run(f, oscillation_rate));
     const Calibration c = calibrate(runs, o);
     const std::string text = calibrated_prm(c);
     // The file must read back to the calibrated parameters (never write a law.prm that

@@ -6,3 +6,8 @@ enduring_add_test(coupling test_coupling LABELS quick)
 add_executable(test_fit test_fit.cpp)
 target_link_libraries(test_fit PRIVATE enduring::coupling GTest::gtest_main enduring_warnings)
 enduring_add_test(fit test_fit LABELS quick)
+# the oscillation datum of the calibration: closed-form modulus vs the integrated law, noise-free
+# recovery of the stiffness scales, the negative control without it, bad oscillation run files.
+add_executable(test_fit_oscillation test_oscillation.cpp)
+target_link_libraries(test_fit_oscillation PRIVATE enduring::coupling GTest::gtest_main enduring_warnings)
+enduring_add_test(fit_oscillation test_fit_oscillation LABELS quick)
