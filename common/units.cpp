@@ -63,7 +63,11 @@ double SIScale::mass_kg() const {
 
 double SIScale::unit(Quantity q) const {
   const Entry& e = entry(q);
-  return std::pow(radius_m, e.L) * std::pow(mass_kg(), e.M) * std::pow(time_unit_s, e.T);
+  return unit(e.L, e.M, e.T);
+}
+
+double SIScale::unit(double L, double M, double T) const {
+  return std::pow(radius_m, L) * std::pow(mass_kg(), M) * std::pow(time_unit_s, T);
 }
 
 std::string SIScale::si_symbol(Quantity q) {

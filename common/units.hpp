@@ -58,6 +58,9 @@ struct SIScale {
   double from_si(Quantity q, double si_value) const { return si_value / unit(q); }
   /// SI unit symbol ("m", "Pa", "N m", ...).
   static std::string si_symbol(Quantity q);
+  /// SI value of one code unit of a quantity of dimension length^L mass^M time^T; the
+  /// exponents may be fractional (a coefficient of gamma_dot^beta has time^(beta - 1)).
+  double unit(double L, double M, double T) const;
 };
 
 } // namespace enduring::units

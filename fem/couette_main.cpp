@@ -5,7 +5,9 @@
 #include "common/version.hpp"
 #include "coupling/law_prm.hpp"
 #include "fem/age_spectrum_material.hpp"
+#include "fem/law_units.hpp"
 #include "fem/maxwell.hpp"
+#include "fem/viscous_material.hpp"
 
 #include <deal.II/base/mpi.h>
 
@@ -109,6 +111,13 @@ Schedule schedule_to_code(const Schedule& s, const units::SIScale& scale) {
   return Schedule(segments, s.quantity(), "nondimensional");
 }
 
+// The age-spectrum law inside the material (also under a dashpot), or null.
+const AgeSpectrumMaterial* age_spectrum(const Material& m) {
+  if (const auto* v = dynamic_cast<const ViscousMaterial*>(&m))
+    return age_spectrum(v->inner());
+  return dynamic_cast<const AgeSpectrumMaterial*>(&m);
+}
+
 std::string stem_of(const std::string& h5) {
   return h5.substr(0, h5.size() - 3);
 }
@@ -174,7 +183,11 @@ void declare_cell_parameters(params::Registry& r) {
   r.declare("System", "nondimensional", P::Selection("nondimensional|SI"),
             "Units of every dimensional entry and of the outputs: the paper's nondimensional "
             "units (m = R = 1, K_n = 2e5), or SI converted with the scale below "
-            "(common/units.hpp). Schedule/Units must agree. LAW.prm is always nondimensional.");
+            "(common/units.hpp). Schedule/Units must agree.");
+  r.declare("Law", "nondimensional", P::Selection("nondimensional|SI"),
+            "Units of LAW.prm's dimensional entries (ages, rates, stiffnesses, formation "
+            "rates, onset stress): nondimensional (as `enduring fit` writes them) or SI, "
+            "converted with the scale below in one place (fem/law_units.hpp).");
   r.declare("Particle radius", "5e-5", P::Double(0), "SI scale: particle radius (m).");
   r.declare("Solid density", "2650", P::Double(0), "SI scale: solid density (kg/m^3).");
   r.declare("Time unit", "2e-3", P::Double(0), "SI scale: the time unit (s).");
@@ -187,6 +200,13 @@ void declare_cell_parameters(params::Registry& r) {
   r.declare("c_s", "1", P::Double(0), "tau gamma_eq = c_s (Eq. 23) when rate-dependent.");
   r.declare("Regularization rate", "1e-6", P::Double(0),
             "gamma_0 in gamma_eq = sqrt(2 D:D + gamma_0^2) (rate; > 0).");
+  r.leave();
+  r.enter("Regularization");
+  r.declare("Viscosity", "0", P::Double(0),
+            "eta (stress x time) of a Newtonian dashpot 2 eta D in parallel with the material "
+            "at every point (fem/viscous_material.hpp; fem/README.md, \"Localization\"): a "
+            "rate-dependent stress that keeps the incremental problem elliptic where the law's "
+            "steady flow curve decreases with the rate; 0: none.");
   r.leave();
   r.enter("Output");
   r.declare("File", "couette.h5", P::Anything(),
@@ -296,22 +316,30 @@ CouetteRun resolve_couette(const std::vector<std::string>& args) {
   run.stop_after_steps = c.stop_after_steps;
 
   if (c.material == "maxwell") {
+    // Read in Units/System, converted in fem/law_units.cpp.
     MaxwellParameters m;
-    m.shear_modulus = code(Quantity::stress, "Maxwell material/Shear modulus");
+    m.shear_modulus = r.get_double("Maxwell material/Shear modulus");
     m.relaxation = r.get("Maxwell material/Relaxation") == "constant"
                        ? MaxwellParameters::Relaxation::constant
                        : MaxwellParameters::Relaxation::rate;
-    m.relaxation_time = code(Quantity::time, "Maxwell material/Relaxation time");
+    m.relaxation_time = r.get_double("Maxwell material/Relaxation time");
     m.c_s = r.get_double("Maxwell material/c_s");
-    m.regularization_rate = code(Quantity::rate, "Maxwell material/Regularization rate");
-    run.material = std::make_shared<JaumannMaxwell>(m);
+    m.regularization_rate = r.get_double("Maxwell material/Regularization rate");
+    run.material = std::make_shared<JaumannMaxwell>(
+        run.si ? convert_maxwell(m, run.scale, UnitDirection::to_code) : m);
   } else {
-    run.material = std::make_shared<AgeSpectrumMaterial>(law::read_file(c.law));
+    // LAW.prm in Units/Law; the cell runs the law in code units (fem/law_units.cpp).
+    const law::Parameters law = law::read_file(c.law);
+    run.material = std::make_shared<AgeSpectrumMaterial>(
+        r.get("Units/Law") == "SI" ? convert_law(law, run.scale, UnitDirection::to_code) : law);
   }
+  if (const double eta = r.get_double("Regularization/Viscosity"); eta > 0.0)
+    run.material = std::make_shared<ViscousMaterial>(
+        run.material, run.si ? eta / run.scale.unit(-1, 1, -1) : eta); // stress x time
   run.resolved_parameters = r.resolved();
   // What a checkpoint must have been written for: the cell and the material, with its law.
   run.identity = run.resolved_parameters + "\n" + run.material->describe();
-  if (const auto* a = dynamic_cast<const AgeSpectrumMaterial*>(run.material.get()))
+  if (const auto* a = age_spectrum(*run.material))
     run.identity += "\n" + law::to_prm(a->law().parameters());
   return run;
 }
@@ -347,7 +375,7 @@ public:
     file_->attr("git_sha", git_sha());
     file_->attr("parameters", run.resolved_parameters);
     file_->attr("material", run.material->describe());
-    if (const auto* a = dynamic_cast<const AgeSpectrumMaterial*>(run.material.get()))
+    if (const auto* a = age_spectrum(*run.material))
       file_->attr("law", law::to_prm(a->law().parameters()));
     file_->attr("units", run.si ? "SI" : "nondimensional (m = R = 1, K_n = 2e5)");
     const h5::Location mesh = file_->group("mesh");

@@ -22,6 +22,7 @@
 
 #include <cmath>
 #include <iostream>
+#include <sstream>
 
 using namespace enduring;
 using namespace enduring::fem;
@@ -213,6 +214,49 @@ TEST(Couette, SteadyViscometricProfileAndStopAtWi03) {
     previous = Tn;
   }
   EXPECT_LT(decay, 1e-10);
+}
+
+TEST(Couette, StopDecaysAsExpMinusTOverTauAtEveryWeissenbergNumber) {
+  // After the stop the quasi-static cell is at rest (u = 0 is the exact solution: the relaxed
+  // stress e^{-t/tau} sigma(t_s) is still in balance, and only sigma_rtheta enters it), so the
+  // torque decays as T(t_s) e^{-(t - t_s)/tau} whatever the stress was at the stop: at
+  // Wi = tau |gamma(R_i)| = 0.01 (linear), 0.3 (the viscometric regime, normal stresses
+  // ~Wi^2) and 2 (corotational start-up beyond the flow curve's maximum at Wi = 1; stopped
+  // at a wall strain of 0.6, before the start-up overshoot). The shear lasts 0.3 tau
+  // (Wi 2) or 2 tau; the decay is followed for 3 tau. Bound: the solver's 1e-10 (Newton,
+  // of the velocity scale) in u gives ~1e-10 of T in the torque; the relaxation itself is
+  // exact per step.
+  for (const double wi : {0.01, 0.3, 2.0}) {
+    // Newtonian start: gamma(R_i) = 2 Omega R_o^2 / (R_o^2 - R_i^2) = 8/3 Omega.
+    const double omega = wi / (tau * 8.0 / 3.0), t_s = wi > 1 ? 0.3 * tau : 2.0 * tau;
+    std::ostringstream schedule;
+    schedule.precision(17);
+    schedule << "steady(rate=" << omega << ", duration=" << t_s << "); stop(duration=" << 3 * tau
+             << ")";
+    const CellParameters p = annulus(schedule.str(), 0.05);
+    CouetteCell cell(MPI_COMM_WORLD, p, maxwell());
+    std::vector<StepReport> history;
+    while (cell.time() < t_s - 1e-12)
+      history.push_back(cell.step());
+    const double T_s = history.back().torque_reaction;
+    const auto profile = cell.radial_profile(0.5 * p.height, 200);
+    const double wall_wi = tau * std::abs(profile.front().shear_rate);
+    double worst = 0.0, u_max = 0.0;
+    while (!cell.finished()) {
+      const StepReport& s = cell.step();
+      worst = std::max(worst, std::abs(s.torque_reaction / T_s - std::exp(-(s.time - t_s) / tau)));
+      worst = std::max(worst, std::abs(s.torque_wall / history.back().torque_wall -
+                                       std::exp(-(s.time - t_s) / tau)));
+    }
+    for (const auto& pt : cell.radial_profile(0.5 * p.height, 50))
+      u_max = std::max(u_max, std::abs(pt.velocity));
+    if (root())
+      std::cout << "stop at Wi " << wall_wi << ": max |T / T(t_s) - exp(-(t - t_s)/tau)| " << worst
+                << " over 3 tau, max |u| at rest " << u_max << "\n";
+    EXPECT_NEAR(wall_wi, wi, 0.35 * wi); // the wall rate at the stop, near the nominal Wi
+    EXPECT_LT(worst, 1e-9) << "Wi " << wi;
+    EXPECT_LT(u_max, 1e-9 * omega * p.inner_radius) << "Wi " << wi;
+  }
 }
 
 TEST(Couette, HConvergenceAtTheoreticalRates) {

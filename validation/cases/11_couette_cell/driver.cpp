@@ -30,6 +30,13 @@ constexpr double pi = 3.14159265358979323846;
 // refinement study refines the wall cells: the band forms there); the inner cylinder turns at
 // Omega = 0.05 (wall shear rate ~0.1 for a uniform stress, more where the flow localizes).
 constexpr double omega = 0.05, t_steady = 20.0;
+// The material's mass density in code units (particle mass 1, radius 1): the DEM's volume
+// fraction 0.6 (validation/cases/shared/preshear_*.prm) times the solid density 3 / (4 pi).
+// The cell is dynamic (rho du/dt in the momentum balance): the calibrated law's steady flow
+// curve decreases with the rate below gamma_dot ~ 0.02 (its minimum), the quasi-static
+// incremental problem then loses ellipticity where the rate is low (the outer wall, t ~ 13) and
+// fails; inertia keeps each step's Jacobian positive (fem/README.md, "Localization").
+constexpr double density = 0.6 * 3.0 / (4.0 * pi);
 
 std::string cell_prm(int refinements, const std::string& segments, double dt,
                      const std::string& profile_times) {
@@ -40,7 +47,7 @@ std::string cell_prm(int refinements, const std::string& segments, double dt,
     << "\n  set Degree = 2\nend\n"
     << "subsection Boundary\n  set Bottom = free-slip\nend\n"
     << "subsection Schedule\n  set Segments = " << segments << "\nend\n"
-    << "subsection Time\n  set Time step = " << dt << "\nend\n"
+    << "subsection Time\n  set Time step = " << dt << "\n  set Density = " << density << "\nend\n"
     << "subsection Output\n  set Profile times = " << profile_times
     << "\n  set Profile points = 2000\n  set Field interval = 0\n  set CSV = false\nend\n";
   return o.str();
@@ -220,7 +227,8 @@ CaseOutput run_couette_cell(const CaseContext& ctx) {
                                             << files[2] << "\n"
                                             << osc_file << "\n";
   o.notes.push_back(
-      "Planar annulus R_i = 20, R_o = 40, quasi-static, FE_Q(2), graded toward the inner wall, "
+      "Planar annulus R_i = 20, R_o = 40, dynamic with the DEM's density 0.6 x 3/(4 pi) = 0.143, "
+      "FE_Q(2), graded toward the inner wall, "
       "the wall cells refined 2, 3, 4 times (quick); Omega = 0.05 for 20 time units, dt = 0.02, "
       "stopped, then perturbed rest with the law's slow rates "
       "(c_p = c_l of case 10, c_f = 0). Band width: where |shear rate| first falls below 0.1 of "
