@@ -86,7 +86,7 @@ SharedRun shear_stop_run(const CaseContext& ctx, const Preshear& pre) {
   seg << "stop(duration=" << stop_duration(ctx.tier) << ")";
   const auto prm = ctx.work_dir / "stop.prm";
   std::ofstream(prm) << branch_prm(state_list(pre), seg.str(), 0.01, true);
-  return shared_dem_run(ctx, "stop_" + to_string(ctx.tier), prm, pre.replicas);
+  return shared_dem_run(ctx, "stop_" + to_string(ctx.tier), prm, pre.size());
 }
 
 std::vector<StressSample> joined_series(const std::string& before_file,
@@ -103,7 +103,12 @@ std::vector<StressSample> joined_series(const std::string& before_file,
   return samples;
 }
 
-StopMetrics stop_metrics(const std::vector<StressSample>& samples, double t_stop, double t_end) {
+double stop_window(Tier tier) {
+  return tier == Tier::quick ? 6.0 : 20.0;
+}
+
+StopMetrics stop_metrics(const std::vector<StressSample>& samples, double t_stop, double t_end,
+                         double window) {
   auto mean_over = [&](double a, double b, auto value) {
     double s = 0.0;
     int n = 0;
@@ -117,7 +122,8 @@ StopMetrics stop_metrics(const std::vector<StressSample>& samples, double t_stop
   // stress just before the stop, the mean over its last 0.1 time units; the steady state
   // fluctuates by 30% over a few time units, so the mean of the whole last fifth would mix
   // the drop with where the fluctuation happened to be (reported too, as *_window).
-  const double before_a = 0.8 * t_stop, just_before = t_stop - 0.1;
+  const double before_a = t_stop - (window > 0.0 ? window : 0.2 * t_stop),
+               just_before = t_stop - 0.1;
   const double before = mean_over(just_before, t_stop, sxz);
   const double after = mean_over(t_stop + 0.5, t_end + 1e-9, sxz);
   StopMetrics m{};
@@ -168,7 +174,7 @@ SharedRun oscillation_run(const CaseContext& ctx, const Preshear& pre, const Osc
       << ", cycles=" << p.cycles << ")";
   const auto prm = ctx.work_dir / ("osc_" + tag + ".prm");
   std::ofstream(prm) << branch_prm(state_list(pre), seg.str(), p.period / 50, false);
-  return shared_dem_run(ctx, "oscillation_" + to_string(ctx.tier) + "_T" + tag, prm, pre.replicas);
+  return shared_dem_run(ctx, "oscillation_" + to_string(ctx.tier) + "_T" + tag, prm, pre.size());
 }
 
 std::vector<Cycle> lock_in(const std::vector<StressSample>& samples, double t0, double period,
@@ -209,6 +215,10 @@ std::vector<Cycle> lock_in(const std::vector<StressSample>& samples, double t0, 
   return out;
 }
 
+double lag_net_of_viscous(double g_storage, double g_loss, double eta, double omega) {
+  return std::atan2(g_loss - eta * omega, g_storage);
+}
+
 Measurement mean_of(const std::vector<Cycle>& cs, double Cycle::*field) {
   std::vector<double> v;
   for (const auto& c : cs)
@@ -219,8 +229,11 @@ Measurement mean_of(const std::vector<Cycle>& cs, double Cycle::*field) {
 KickPlan kick_plan(Tier tier) {
   // The kicks (paper Sec. IV's environmental perturbations): an impulse of amplitude x m on one
   // random particle and the opposite on another, kick_rate per particle per unit time, from
-  // t_b = 0.5 after the stop (after the fast drop of case 07, about 0.06 time units).
-  return {0.3, 1.0, 0.5, tier == Tier::quick ? 10.0 : 100.0};
+  // t_b = 0.5 after the stop (after the fast drop of case 07, about 0.06 time units). The paper
+  // tier stops for 50 time units (ln(t/t_b) up to 4.6 against the quick tier's 3.0), on every
+  // branch kicked and unkicked: 2 x 8 x 50 time units of 1372 spheres, the largest DEM share of
+  // that tier.
+  return {0.3, 1.0, 0.5, tier == Tier::quick ? 10.0 : 50.0};
 }
 
 SlowRuns slow_relaxation_runs(const CaseContext& ctx, const Preshear& pre) {
@@ -229,15 +242,15 @@ SlowRuns slow_relaxation_runs(const CaseContext& ctx, const Preshear& pre) {
   kicked << "stop(duration=" << k.t_b << "); perturb(amplitude=" << k.amplitude
          << ", kick_rate=" << k.kick_rate << ", duration=" << k.duration - k.t_b << ")";
   still << "stop(duration=" << k.duration << ")";
-  const std::string four = state_list(pre) + "," + state_list(pre);
-  std::ofstream(ctx.work_dir / "kicked.prm") << branch_prm(four, kicked.str(), 0.01, false);
+  std::ofstream(ctx.work_dir / "kicked.prm")
+      << branch_prm(state_list(pre), kicked.str(), 0.01, false);
   std::ofstream(ctx.work_dir / "still.prm")
       << branch_prm(state_list(pre), still.str(), 0.01, false);
   SlowRuns r;
-  r.kicked = shared_dem_run(ctx, "kicked_" + to_string(ctx.tier), ctx.work_dir / "kicked.prm",
-                            2 * pre.replicas);
+  r.kicked =
+      shared_dem_run(ctx, "kicked_" + to_string(ctx.tier), ctx.work_dir / "kicked.prm", pre.size());
   r.still =
-      shared_dem_run(ctx, "still_" + to_string(ctx.tier), ctx.work_dir / "still.prm", pre.replicas);
+      shared_dem_run(ctx, "still_" + to_string(ctx.tier), ctx.work_dir / "still.prm", pre.size());
   return r;
 }
 

@@ -23,10 +23,15 @@ std::vector<double> relaxation_rates(Tier tier);
 SharedRun relaxation_rate_run(const CaseContext& ctx, double rate, double* window_start = nullptr,
                               double* window_end = nullptr);
 
+// Every branched run below has one MPI rank per branch of the pre-shear (pre.size(): every
+// replica at every state time, preshear.hpp); replica file b of the run is branch b. Callers
+// that loop over the first pre.replicas branches get each replica's end state, as before the
+// pre-shear had several states.
+
 // ---- case 07 -------------------------------------------------------------------------------
 /// How long case 07's branch stays stopped in a tier.
 double stop_duration(Tier tier);
-/// Case 07's branch: the shared pre-shear's replicas stopped for stop_duration(tier).
+/// Case 07's branches: every pre-shear state stopped for stop_duration(tier).
 SharedRun shear_stop_run(const CaseContext& ctx, const Preshear& pre);
 
 /// The pre-shear replica's stress series up to t_stop, then the branch's shifted by t_stop.
@@ -36,11 +41,16 @@ std::vector<StressSample> joined_series(const std::string& before_file,
 /// of the normal stresses from just before the stop (the last 0.1 time units) to the plateau
 /// (from 0.5 after the stop), also against the whole last fifth of the pre-shear (*_window);
 /// when sigma_xz comes within 10% of the drop; and the plateau's change over the steady-state
-/// fluctuation (infinite for a history without fluctuations).
+/// fluctuation (infinite for a history without fluctuations). The steady window is the last
+/// `window` time units before the stop (0: the last fifth of [0, t_stop]).
 struct StopMetrics {
   double shear_drop, normal_drop, drop_time, plateau_change, shear_drop_window, normal_drop_window;
 };
-StopMetrics stop_metrics(const std::vector<StressSample>& samples, double t_stop, double t_end);
+StopMetrics stop_metrics(const std::vector<StressSample>& samples, double t_stop, double t_end,
+                         double window = 0.0);
+/// The steady window before the stop that case 07 uses in a tier (shorter than the spacing of
+/// the pre-shear's states, so one replica's windows do not overlap).
+double stop_window(Tier tier);
 
 // ---- case 08 -------------------------------------------------------------------------------
 /// The rate amplitude of case 08 (the paper's 0.1).
@@ -51,7 +61,7 @@ struct OscillationPlan {
 };
 /// The periods of case 08 (1e-4 ... 1e-1) and their cycle counts.
 std::vector<OscillationPlan> oscillation_plans();
-/// Case 08's branch at one period: gamma_dot = 0.1 sin(2 pi t / T) from the pre-shear's end.
+/// Case 08's branches at one period: gamma_dot = 0.1 sin(2 pi t / T) from every pre-shear state.
 SharedRun oscillation_run(const CaseContext& ctx, const Preshear& pre, const OscillationPlan& p);
 /// "0.001" for 1e-3: the period's tag in file and value names.
 std::string period_tag(double period);
@@ -68,6 +78,9 @@ struct Cycle {
 /// oscillation starts at time t0.
 std::vector<Cycle> lock_in(const std::vector<StressSample>& samples, double t0, double period,
                            double g0, int cycles);
+/// The lag of the stress net of a viscous part eta gamma_dot (the normal dashpots' stress, in
+/// phase with the strain rate): atan2(G'' - eta omega, G') at angular frequency omega (case 08).
+double lag_net_of_viscous(double g_storage, double g_loss, double eta, double omega);
 /// Mean and standard error of one field over cycles.
 Measurement mean_of(const std::vector<Cycle>& cs, double Cycle::*field);
 
@@ -78,8 +91,8 @@ struct KickPlan {
   double amplitude, kick_rate, t_b, duration;
 };
 KickPlan kick_plan(Tier tier);
-/// Case 10's runs: four kicked replicas (each pre-shear state twice, own kicks) and the
-/// unkicked control (one per state).
+/// Case 10's runs: every pre-shear state kicked (own kicks per rank) and unkicked (the control),
+/// so that kicked and still branch b start from the same state.
 struct SlowRuns {
   SharedRun kicked, still;
 };

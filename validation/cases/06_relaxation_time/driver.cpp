@@ -6,6 +6,7 @@
 
 #include "common/hdf5.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <future>
@@ -54,14 +55,30 @@ CaseOutput run_relaxation_time(const CaseContext& ctx) {
   const bool quick = ctx.tier == Tier::quick;
   const std::vector<double> rates = relaxation_rates(ctx.tier);
   const double transient = quick ? 0.5 : 1.0, window = quick ? 1.0 : 4.0;
-  // Two single-rank runs at a time (the machine's two cores), slowest first.
+  // Single-rank runs on two lanes (the machine's two cores): the longest runs first, each to
+  // the lane with less simulated time so far (the slowest rate alone is about as long as all
+  // the others, so pairing them in order would leave one core idle for most of the case).
   std::vector<RatePoint> pts(rates.size());
-  for (std::size_t i = 0; i < rates.size(); i += 2) {
-    auto a = std::async(std::launch::async, run_rate, std::cref(ctx), rates[i]);
-    if (i + 1 < rates.size())
-      pts[i + 1] = run_rate(ctx, rates[i + 1]);
-    pts[i] = a.get();
+  std::vector<std::size_t> order(rates.size());
+  for (std::size_t i = 0; i < order.size(); ++i)
+    order[i] = i;
+  auto length = [&](std::size_t i) { return (transient + window) / rates[i]; };
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t a, std::size_t b) { return length(a) > length(b); });
+  std::vector<std::size_t> lane[2];
+  double load[2] = {0.0, 0.0};
+  for (std::size_t i : order) {
+    const int l = load[0] <= load[1] ? 0 : 1;
+    lane[l].push_back(i);
+    load[l] += length(i);
   }
+  auto run_lane = [&](int l) {
+    for (std::size_t i : lane[l])
+      pts[i] = run_rate(ctx, rates[i]);
+  };
+  auto other = std::async(std::launch::async, run_lane, 1);
+  run_lane(0);
+  other.get();
   CaseOutput o;
   std::vector<double> x, y, e;
   std::vector<std::vector<double>> rows;

@@ -1,7 +1,8 @@
 // Case 10: slow stress relaxation under environmental perturbations after a stop (Sec. IV,
-// Eqs. 24-30; README.md). Branches of the shared pre-shear: stopped with random kicks (four
-// replicas: each pre-shear state twice, with different kicks) and stopped without (the control,
-// one replica per state).
+// Eqs. 24-30; README.md). Branches of the shared pre-shear: every pre-shear state (each replica
+// at several times >= 10 tau_g apart) stopped with random kicks and stopped without (the
+// control), so that kicked and still branch b start from the same state; errors are over
+// branches and so include the spread between starting states.
 #include "validation/cases/branches.hpp"
 #include "validation/cases/drivers.hpp"
 #include "validation/cases/preshear.hpp"
@@ -13,6 +14,7 @@
 
 #include <Eigen/Dense>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -45,10 +47,14 @@ CaseOutput run_slow_relaxation(const CaseContext& ctx) {
   const SlowRuns runs = slow_relaxation_runs(ctx, pre);
   const std::string k_out = runs.kicked.file, s_out = runs.still.file;
   std::ofstream(ctx.work_dir / "runs.txt") << k_out << "\n" << s_out << "\n";
-  std::vector<double> cl, clog, curv, curv_err, decay, rms_p, rms_l, cl0, decay0;
+  const int n = pre.size();
+  std::vector<double> cl, clog, curv, curv_err, decay, rms_p, rms_l, cl0, decay0, dcl;
   double x_max = 0;
-  for (int r = 0; r < 4; ++r) {
-    const RelaxationFits q = fit(dem::replica_file(k_out, r), t_b, duration);
+  std::ofstream per(ctx.work_dir / "branches.txt");
+  per << "# branch replica state_time c_l c_l_without_kicks curvature relative_decay\n";
+  for (int b = 0; b < n; ++b) {
+    const RelaxationFits q = fit(dem::replica_file(k_out, b), t_b, duration);
+    const RelaxationFits q0 = fit(dem::replica_file(s_out, b), t_b, duration);
     cl.push_back(q.c_l);
     clog.push_back(q.c_log);
     curv.push_back(q.curvature);
@@ -57,11 +63,12 @@ CaseOutput run_slow_relaxation(const CaseContext& ctx) {
     rms_p.push_back(q.rms_power);
     rms_l.push_back(q.rms_log);
     x_max = q.x_max;
-  }
-  for (int r = 0; r < pre.replicas; ++r) {
-    const RelaxationFits q = fit(dem::replica_file(s_out, r), t_b, duration);
-    cl0.push_back(q.c_l);
-    decay0.push_back(q.decay);
+    cl0.push_back(q0.c_l);
+    decay0.push_back(q0.decay);
+    dcl.push_back(q.c_l - q0.c_l); // paired: the same starting state with and without kicks
+    per << b << " " << pre.branches[std::size_t(b)].replica << " "
+        << pre.branches[std::size_t(b)].time << " " << q.c_l << " " << q0.c_l << " " << q.curvature
+        << " " << q.decay << "\n";
   }
   CaseOutput o;
   const Measurement c = replica_mean(cl), c0 = replica_mean(cl0), d = replica_mean(decay),
@@ -76,8 +83,22 @@ CaseOutput run_slow_relaxation(const CaseContext& ctx) {
   o.values["rms_residual_log"] = replica_mean(rms_l);
   o.values["decay_in_sigma"] = {d.value / d.error, 0.0};
   o.values["c_l_in_sigma"] = {c.value / c.error, 0.0};
-  o.values["kicks_speed_relaxation_in_sigma"] = {
-      (c.value - c0.value) / std::hypot(c.error, c0.error), 0.0};
+  const Measurement dc = replica_mean(dcl);
+  o.values["c_l_kicked_minus_still"] = dc;
+  o.values["kicks_speed_relaxation_in_sigma"] = {dc.value / dc.error, 0.0};
+  // Beyond the criteria (found after the first branched run, so not one of them): the spread
+  // over states is heavy-tailed (states in a low-stress excursion relax far faster under the
+  // same kicks), so the mean over few branches is noisy; the number of states the kicks relax
+  // faster and the median c_l say what the mean cannot.
+  int faster = 0;
+  for (double x : dcl)
+    faster += x > 0.0;
+  o.values["branches_relaxed_faster_by_kicks"] = {double(faster), 0.0};
+  o.values["branches"] = {double(n), 0.0};
+  std::vector<double> sorted = cl;
+  std::sort(sorted.begin(), sorted.end());
+  o.values["c_l_median"] = {0.5 * (sorted[std::size_t(n - 1) / 2] + sorted[std::size_t(n) / 2]),
+                            0.0};
   // Eq. 30's argument: the laws differ in the curvature of ln sigma against ln t, C = 0 against
   // -c^2/2. Their separation now, in standard errors of C, and the ln-time range X at which it
   // would reach 3 (at a fixed number of samples the error of a quadratic coefficient falls as
@@ -92,8 +113,11 @@ CaseOutput run_slow_relaxation(const CaseContext& ctx) {
   o.notes.push_back(
       "Kicks of amplitude " + std::to_string(amplitude) + " at " + std::to_string(kick_rate) +
       " per particle per unit time from t_b = 0.5 after the stop; fits over [t_b, " +
-      std::to_string(duration) + "]; 4 kicked replicas (each pre-shear state twice, own kicks), " +
-      "2 unkicked. The curvature test: ln sigma = A + B x + C x^2 with x = ln(t/t_b); the power "
+      std::to_string(duration) + "]; " + std::to_string(n) +
+      " branches (every pre-shear state, kicked and unkicked; values are branch means, errors "
+      "their standard errors, which include the spread between starting states; the kicks' "
+      "effect is the paired difference per state). The curvature test: ln sigma = A + B x + C x^2 "
+      "with x = ln(t/t_b); the power "
       "law has C = 0, the logarithmic law C = -c^2/2.");
   return o;
 }

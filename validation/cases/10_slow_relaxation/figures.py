@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """Figures of case 10: sigma_xz after the stop, with and without kicks, on a log time axis,
-with the power-law and logarithmic fits of replica 0."""
+with the power-law and logarithmic fits of branch 0."""
 import os
 import sys
 
@@ -17,16 +17,16 @@ tb = 0.5
 # The kicked and unkicked branches are shared runs (validation/cases/branches.hpp).
 runs = dict(zip(["kicked", "still"], open(os.path.join(work, "runs.txt")).read().split()))
 for name, style in [("kicked", "-"), ("still", "--")]:
-    for r in range(4 if name == "kicked" else 2):
+    for r in range(256):  # one replica file per branch (pre-shear state)
         path = runs[name][:-3] + ".replica%d.h5" % r
         if not os.path.exists(path):
-            continue
+            break
         f = h5py.File(path, "r")
         t = f["stress/time"][()]
         s = f["stress/contact"][()] + f["stress/kinetic"][()]
         sxz = 0.5 * (s[:, 0, 2] + s[:, 2, 0])
         m = t >= tb
-        ax.plot(t[m], sxz[m], style, lw=0.7, label="%s %d" % (name, r))
+        ax.plot(t[m], sxz[m], style, lw=0.7, label="%s %d" % (name, r) if r < 2 else None)
         if name == "kicked" and r == 0:
             x = np.log(t[m] / tb)
             p = np.polyfit(x, np.log(sxz[m]), 1)

@@ -82,7 +82,7 @@ CaseOutput run_couette_cell(const CaseContext& ctx) {
   const SlowRuns slow = slow_relaxation_runs(ctx, pre);
   const KickPlan kick = kick_plan(ctx.tier);
   std::vector<double> cl;
-  for (int r = 0; r < 2 * pre.replicas; ++r) {
+  for (int r = 0; r < pre.size(); ++r) { // one kicked branch per pre-shear state
     std::vector<double> t, sxz;
     for (const auto& q :
          read_stress_series(h5::File::open_read(dem::replica_file(slow.kicked.file, r))))
