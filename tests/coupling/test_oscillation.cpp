@@ -7,6 +7,7 @@
 #include "common/hdf5.hpp"
 #include "common/stress.hpp"
 #include "coupling/fit.hpp"
+#include "law_fixtures.hpp"
 
 #include <gtest/gtest.h>
 
@@ -25,26 +26,8 @@ namespace {
 constexpr double pi = 3.14159265358979323846;
 
 Fabric tilted_fabric(double compression_weight) {
-  const Vec3 directions[] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, -1}, {1, 0, 1}};
-  const double weights[] = {1.0, 1.0, 1.0, compression_weight, 0.4};
-  double total = 0.0;
-  for (double w : weights)
-    total += w;
-  Fabric f;
-  f.nn.setZero();
-  f.nnnn.fill(0.0);
-  for (int i = 0; i < 5; ++i) {
-    const Vec3 n = directions[i].normalized();
-    const double w = weights[i] / total;
-    f.nn += w * Mat3(n * n.transpose());
-    for (int m = 0; m < 15; ++m) {
-      double v = w;
-      for (int q = 0; q < 4; ++q)
-        v *= n(Fabric::nnnn_order[m][q] - 'x');
-      f.nnnn[std::size_t(m)] += v;
-    }
-  }
-  return f;
+  return law::testing::fabric_of({{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, -1}, {1, 0, 1}},
+                                 {1.0, 1.0, 1.0, compression_weight, 0.4});
 }
 
 /// The known law: the standard partition (7 short bins, long ages from 1), bins 3-5 (ages
