@@ -89,20 +89,6 @@ SharedRun shear_stop_run(const CaseContext& ctx, const Preshear& pre) {
   return shared_dem_run(ctx, "stop_" + to_string(ctx.tier), prm, pre.size());
 }
 
-std::vector<StressSample> joined_series(const std::string& before_file,
-                                        const std::string& after_file, double t_stop) {
-  // Before: the pre-shear up to t_stop; after: the branch that stops, its times shifted by t_stop.
-  std::vector<StressSample> samples;
-  for (const auto& x : read_stress_series(h5::File::open_read(before_file)))
-    if (x.time < t_stop - 1e-9)
-      samples.push_back(x);
-  for (auto x : read_stress_series(h5::File::open_read(after_file))) {
-    x.time += t_stop;
-    samples.push_back(x);
-  }
-  return samples;
-}
-
 double stop_window(Tier tier) {
   return tier == Tier::quick ? 6.0 : 20.0;
 }

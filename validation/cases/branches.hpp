@@ -34,9 +34,6 @@ double stop_duration(Tier tier);
 /// Case 07's branches: every pre-shear state stopped for stop_duration(tier).
 SharedRun shear_stop_run(const CaseContext& ctx, const Preshear& pre);
 
-/// The pre-shear replica's stress series up to t_stop, then the branch's shifted by t_stop.
-std::vector<StressSample> joined_series(const std::string& before_file,
-                                        const std::string& after_file, double t_stop);
 /// Case 07's measures of one stopped history (README.md of case 07): the drops of sigma_xz and
 /// of the normal stresses from just before the stop (the last 0.1 time units) to the plateau
 /// (from 0.5 after the stop), also against the whole last fifth of the pre-shear (*_window);

@@ -100,23 +100,28 @@ CaseOutput run_law_vs_dem(const CaseContext& ctx) {
   // 3. The stop (case 07): the same measures of the same histories.
   const double t_end = t_stop + stop_duration(ctx.tier);
   {
+    // The DEM as case 07 measures it: every pre-shear state's branch, stop at t = 0, the drops
+    // of the branch-mean history with delete-one-branch jackknife errors (the state-to-state
+    // spread); the law's single history with the same measures and window.
     const std::string stop = shear_stop_run(ctx, pre).file;
-    std::vector<double> shear, normal;
+    const double window = stop_window(ctx.tier);
+    const int n = pre.size();
     std::vector<std::vector<StressSample>> dem_hist;
-    for (int r = 0; r < pre.replicas; ++r) {
-      dem_hist.push_back(
-          joined_series(dem::replica_file(pre.run_file, r), dem::replica_file(stop, r), t_stop));
-      const StopMetrics m = stop_metrics(dem_hist.back(), t_stop, t_end);
-      shear.push_back(m.shear_drop);
-      normal.push_back(m.normal_drop);
-    }
+    for (int b = 0; b < n; ++b)
+      dem_hist.push_back(branch_history(pre, stop, b, window + 2.5));
+    auto of_mean = [&](double StopMetrics::*field) {
+      return branch_jackknife(n, [&](const std::vector<bool>& use) {
+        return stop_metrics(mean_history(dem_hist, use), 0.0, t_end - t_stop, window).*field;
+      });
+    };
     law::State s = steady;
     std::vector<StressSample> law_hist = law_pre;
     drive(
         law, s, t_stop, t_end - t_stop, std::lround((t_end - t_stop) / dt_steady),
         [](double) { return 0.0; }, law_hist);
-    const StopMetrics lm = stop_metrics(law_hist, t_stop, t_end);
-    const Measurement dsd = replica_mean(shear), dnd = replica_mean(normal);
+    const StopMetrics lm = stop_metrics(law_hist, t_stop, t_end, window);
+    const Measurement dsd = of_mean(&StopMetrics::shear_drop),
+                      dnd = of_mean(&StopMetrics::normal_drop);
     o.values["stop_shear_drop_dem"] = dsd;
     o.values["stop_shear_drop_law"] = {lm.shear_drop, 0};
     o.values["stop_shear_drop_difference_in_sigma"] = {(lm.shear_drop - dsd.value) / dsd.error, 0};
@@ -133,7 +138,7 @@ CaseOutput run_law_vs_dem(const CaseContext& ctx) {
       int n = 0;
       for (const auto& h : dem_hist)
         for (const auto& x : h)
-          if (std::abs(x.time - t) < 0.005)
+          if (std::abs(x.time - (t - t_stop)) < 0.005)
             s_dem += sxz(x.total()), p_dem += x.pressure(), ++n;
       if (n == 0)
         continue;
@@ -149,9 +154,9 @@ CaseOutput run_law_vs_dem(const CaseContext& ctx) {
     const std::string tag = period_tag(p.period);
     const std::string out = oscillation_run(ctx, pre, p).file;
     std::vector<Cycle> dem_cycles;
-    for (int r = 0; r < pre.replicas; ++r)
+    for (int b = 0; b < pre.size(); ++b) // every branch of case 08's run
       for (const Cycle& c :
-           lock_in(read_stress_series(h5::File::open_read(dem::replica_file(out, r))), 0.0,
+           lock_in(read_stress_series(h5::File::open_read(dem::replica_file(out, b))), 0.0,
                    p.period, oscillation_amplitude, p.cycles))
         dem_cycles.push_back(c);
     law::State s = steady;
@@ -190,14 +195,17 @@ CaseOutput run_law_vs_dem(const CaseContext& ctx) {
   write_csv(ctx.work_dir / "oscillation.csv",
             "period,lag_dem,lag_dem_err,lag_law,Gs_dem,Gs_dem_err,Gs_law,Gl_dem,Gl_dem_err,Gl_law",
             table);
-  o.notes.push_back("The law: `enduring fit` on case 02's linear ensemble and case 06's " +
+  o.notes.push_back("The law: `enduring fit` on case 02's linear ensemble, case 06's " +
                     std::to_string(relaxation_rates(ctx.tier).size()) +
-                    " shear rates (fit report: fit.log, parameters: law.prm), run at a material "
+                    " shear rates and case 08's storage moduli (fit report: fit.log, parameters: "
+                    "law.prm), run at a material "
                     "point through the pre-shear from an empty state and branched like the DEM.");
-  o.notes.push_back("DEM: the shared pre-shear and the branches of cases 07 and 08 (" +
-                    std::to_string(pre.replicas) +
-                    " replicas); errors are the DEM's (replica or "
-                    "cycle standard errors), the law's values are deterministic.");
+  o.notes.push_back("DEM: the shared pre-shear (" + std::to_string(pre.replicas) +
+                    " replicas: the steady values) and the " + std::to_string(pre.size()) +
+                    " branches of cases 07 and 08 (one per pre-shear state); errors are the "
+                    "DEM's (replica standard errors, delete-one-branch jackknife for the stop, "
+                    "cycle standard errors for the oscillations), the law's values are "
+                    "deterministic.");
   return o;
 }
 
