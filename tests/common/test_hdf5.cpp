@@ -14,11 +14,22 @@ using namespace enduring;
 namespace fs = std::filesystem;
 
 namespace {
-std::string temp_path(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("enduring_test_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  return (dir / name).string();
+fs::path scratch_dir() {
+  return fs::temp_directory_path() / ("enduring_test_" + std::to_string(::getpid()));
 }
+std::string temp_path(const std::string& name) {
+  fs::create_directories(scratch_dir());
+  return (scratch_dir() / name).string();
+}
+// Removes the scratch directory once every test of the program has run.
+struct ScratchCleanup : ::testing::Environment {
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(scratch_dir(), ec);
+  }
+};
+[[maybe_unused]] ::testing::Environment* const cleanup =
+    ::testing::AddGlobalTestEnvironment(new ScratchCleanup);
 Mat3 random_tensor(std::mt19937& g) {
   std::normal_distribution<double> d;
   Mat3 m;

@@ -12,6 +12,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <string>
+#include <unistd.h>
 
 using namespace enduring;
 using namespace enduring::law;
@@ -35,11 +37,23 @@ std::string error_of(const std::string& text) {
   return "no error";
 }
 
-std::filesystem::path scratch(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() / "enduring_test_coupling";
-  std::filesystem::create_directories(dir);
-  return dir / name;
+std::filesystem::path scratch_dir() {
+  return std::filesystem::temp_directory_path() /
+         ("enduring_test_coupling_" + std::to_string(::getpid()));
 }
+std::filesystem::path scratch(const std::string& name) {
+  std::filesystem::create_directories(scratch_dir());
+  return scratch_dir() / name;
+}
+// Removes the scratch directory once every test of the program has run.
+struct ScratchCleanup : ::testing::Environment {
+  void TearDown() override {
+    std::error_code ec;
+    std::filesystem::remove_all(scratch_dir(), ec);
+  }
+};
+[[maybe_unused]] ::testing::Environment* const cleanup =
+    ::testing::AddGlobalTestEnvironment(new ScratchCleanup);
 
 } // namespace
 
