@@ -600,15 +600,20 @@ std::vector<std::pair<double, double>> lock_in_cycles(const std::vector<double>&
 
 // ------------------------------------------------------------------------ reading
 
-OscillationRun read_oscillation_run(const std::string& path, double reference_rate) {
+namespace {
+/// A run file opened for reading; one clear line when it is not an HDF5 file.
+h5::File open_run_file(const std::string& path) {
   h5::quiet_errors();
-  h5::File file = [&] {
-    try {
-      return h5::File::open_read(path);
-    } catch (const h5::Error&) {
-      throw InputError(path + ": cannot open it as an HDF5 run file");
-    }
-  }();
+  try {
+    return h5::File::open_read(path);
+  } catch (const h5::Error&) {
+    throw InputError(path + ": cannot open it as an HDF5 run file");
+  }
+}
+} // namespace
+
+OscillationRun read_oscillation_run(const std::string& path, double reference_rate) {
+  h5::File file = open_run_file(path);
   std::string missing;
   for (const char* d : {"stress/time", "stress/contact", "stress/kinetic"})
     if (!file.has(d))
@@ -672,14 +677,7 @@ OscillationRun read_oscillation_run(const std::string& path, double reference_ra
 }
 
 CalibrationRun read_calibration_run(const std::string& path) {
-  h5::quiet_errors();
-  h5::File file = [&] {
-    try {
-      return h5::File::open_read(path);
-    } catch (const h5::Error&) {
-      throw InputError(path + ": cannot open it as an HDF5 run file");
-    }
-  }();
+  h5::File file = open_run_file(path);
   const std::string group = "age_statistics";
   if (!file.has(group))
     throw InputError(path + ": missing /age_statistics (the contact-age statistics of `enduring "
