@@ -891,6 +891,7 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   c.fit_unloading = o.fit_unloading;
   c.fit_stress_weissenberg = o.fit_stress_weissenberg;
   c.fit_pressure = o.fit_pressure;
+  c.c_p_source = o.c_p_source;
   c.onset_rays = onset_rays();
   c.confidence = o.confidence;
   for (const auto& r : runs) {
@@ -1702,8 +1703,11 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     rep << "  no oscillation datum (--oscillation): the stiffness scales of bins in local "
            "equilibrium (u_k at its cap) are measured only as g_k/u_k, so the law's "
            "high-frequency modulus is not calibrated\n";
-  rep << "  not calibrated (steady shear cannot measure them): c_p = " << show(p.c_p)
-      << ", c_f = " << show(p.c_f) << " (Eqs. 24-25; --c-p, --c-f)\n";
+  if (o.c_p_source.empty())
+    rep << "  not calibrated (steady shear cannot measure them): c_p = " << show(p.c_p)
+        << ", c_f = " << show(p.c_f) << " (Eqs. 24-25; --c-p, --c-f, --perturbed)\n";
+  else
+    rep << "  c_p = " << show(p.c_p) << ", c_f = " << show(p.c_f) << ": " << o.c_p_source << "\n";
   c.report = rep.str();
   return c;
 }
@@ -1863,7 +1867,8 @@ std::string calibrated_prm(const Calibration& c) {
           "standard error " + show(c.c_S_error, 3) + "; " + show(pct, 3) + "% interval [" +
               show(c.c_S_lo, 5) + ", " + show(c.c_S_hi, 5) + "]");
   after("Perturbation population coefficient",
-        "not calibrated: steady shear does not measure c_p, c_f (Eqs. 24-25)");
+        c.c_p_source.empty() ? "not calibrated: steady shear does not measure c_p, c_f (Eqs. 24-25)"
+                             : c.c_p_source);
   after("Stiffness scales", "standard errors: " + list(c.stiffness_scale_error));
   if (c.fit_pressure)
     after("Collisional pressure rates", "standard errors: " + list(c.pressure_rate_error));

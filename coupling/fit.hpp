@@ -103,6 +103,9 @@ struct CalibrationOptions {
   ObjectiveRate objective_rate = ObjectiveRate::jaumann;
   double tangential_ratio = nan; ///< fabric model k_t/k_n; NaN: the runs' kt_ratio, else 0
   double c_p = 0.0, c_f = 0.0;   ///< Eqs. 24-25: not measurable in steady shear, passed through
+  /// How c_p, c_f were obtained (empty: passed through, not calibrated); `--perturbed` sets it
+  /// to the perturbed-rest measurement's summary (coupling/perturbed.hpp).
+  std::string c_p_source;
   double shear_rate_min = 1e-6;
   double confidence = 0.95; ///< of the reported intervals (normal quantile)
   double noise_limit = 0.3; ///< relative data error above which a bin is noise-limited
@@ -144,6 +147,7 @@ struct Calibration {
   std::vector<bool> at_bound; ///< per theta entry: held at 0 by the non-negativity
   std::size_t short_bins = 0;
   bool fit_unloading = true, fit_stress_weissenberg = true, fit_pressure = true; ///< options
+  std::string c_p_source;                ///< CalibrationOptions::c_p_source
   std::size_t iterations = 0;            ///< Levenberg-Marquardt iterations of stage 2
   std::size_t unresolved_directions = 0; ///< stage-2 directions the data do not constrain
   std::vector<Mat3> onset_rays;          ///< E_r (positive semidefinite, flow frame)

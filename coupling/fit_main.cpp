@@ -8,11 +8,15 @@
 // calibrated law's prediction against it), --oscillation RUN.h5 (repeatable: an oscillatory run
 // whose lock-in moduli G', G'' fix the stiffness scales, docs/theory.md 10.6),
 // --oscillation-rate X (the steady shear rate the oscillations start from; default their rate
-// amplitude), --oscillation-loss check|fit (G'' a check, the default, or fitted too), --quiet.
+// amplitude), --oscillation-loss check|fit (G'' a check, the default, or fitted too),
+// --perturbed RUN.h5 (a run that stops and kicks, with age statistics over the kicks: c_p from
+// its breakage rates, Eq. 24, and c_f = c_p - c_l from its stress decay, Eq. 28; docs/theory.md
+// 10.7), --perturbed-min-age A (the youngest age of the hazard fit, default 1), --quiet.
 #include "common/error.hpp"
 #include "common/hdf5.hpp"
 #include "coupling/fit.hpp"
 #include "coupling/law_prm.hpp"
+#include "coupling/perturbed.hpp"
 
 #include <cerrno>
 #include <cmath>
@@ -38,7 +42,9 @@ double number(const std::string& key, const std::string& text) {
 int fit_main(const std::vector<std::string>& args) {
   try {
     std::vector<std::string> files, checks, oscillations;
-    double oscillation_rate = 0.0;
+    double oscillation_rate = 0.0, perturbed_min_age = 1.0;
+    std::string perturbed;
+    bool c_p_given = false, c_f_given = false;
     std::string output;
     CalibrationOptions o;
     bool quiet = false;
@@ -63,11 +69,19 @@ int fit_main(const std::vector<std::string>& args) {
         o.tangential_ratio = number(a, value());
         if (!(o.tangential_ratio >= 0.0))
           throw InputError(a, args[i], "a number >= 0");
-      } else if (a == "--c-p")
+      } else if (a == "--c-p") {
         o.c_p = number(a, value());
-      else if (a == "--c-f")
+        c_p_given = true;
+      } else if (a == "--c-f") {
         o.c_f = number(a, value());
-      else if (a == "--min-shear-rate")
+        c_f_given = true;
+      } else if (a == "--perturbed")
+        perturbed = value();
+      else if (a == "--perturbed-min-age") {
+        perturbed_min_age = number(a, value());
+        if (!(perturbed_min_age > 0.0))
+          throw InputError(a, args[i], "an age > 0");
+      } else if (a == "--min-shear-rate")
         o.shear_rate_min = number(a, value());
       else if (a == "--stress-rate") {
         const std::string v = value();
@@ -111,11 +125,22 @@ int fit_main(const std::vector<std::string>& args) {
     }
     if (files.empty() || output.empty())
       throw InputError("usage: enduring fit RUN.h5 [RUN.h5 ...] -o LAW.prm [options]");
+    if (!perturbed.empty() && (c_p_given || c_f_given))
+      throw InputError(c_p_given ? "--c-p" : "--c-f", "given with --perturbed",
+                       "either --perturbed RUN.h5 (measured) or --c-p/--c-f (passed through)");
     std::vector<CalibrationRun> runs;
     for (const auto& f : files)
       runs.push_back(read_calibration_run(f));
     for (const auto& f : oscillations)
       o.oscillations.push_back(read_oscillation_run(f, oscillation_rate));
+    std::string perturbed_report;
+    if (!perturbed.empty()) {
+      const PerturbedRest r = read_perturbed_rest(perturbed, perturbed_min_age);
+      o.c_p = r.hazard.c_p;
+      o.c_f = r.c_f;
+      o.c_p_source = perturbed_rest_summary(r, perturbed);
+      perturbed_report = perturbed_rest_report(r);
+    }
     const Calibration c = calibrate(runs, o);
     const std::string text = calibrated_prm(c);
     // The file must read back to the calibrated parameters (never write a law.prm that
@@ -139,7 +164,7 @@ int fit_main(const std::vector<std::string>& args) {
       throw InputError("-o", output, "a writable path (renaming " + part + " failed)");
     }
     if (!quiet)
-      std::cout << c.report << "  wrote " << output << "\n";
+      std::cout << c.report << perturbed_report << "  wrote " << output << "\n";
     for (const auto& f : checks) {
       const HeldOutCheck h = check_held_out(c, read_calibration_run(f));
       if (!quiet)

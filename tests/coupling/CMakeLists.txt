@@ -11,3 +11,8 @@ enduring_add_test(fit test_fit LABELS quick)
 add_executable(test_fit_oscillation test_oscillation.cpp)
 target_link_libraries(test_fit_oscillation PRIVATE enduring::coupling GTest::gtest_main enduring_warnings)
 enduring_add_test(fit_oscillation test_fit_oscillation LABELS quick)
+# the perturbed-rest datum (Eqs. 24-28): c_p from breaks by age on exact synthetic populations
+# (coverage, the age-independent negative control), c_l and c_f from a run file, refusals.
+add_executable(test_fit_perturbed test_perturbed.cpp)
+target_link_libraries(test_fit_perturbed PRIVATE enduring::coupling GTest::gtest_main enduring_warnings)
+enduring_add_test(fit_perturbed test_fit_perturbed LABELS quick)
