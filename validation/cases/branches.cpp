@@ -228,10 +228,14 @@ SlowRuns slow_relaxation_runs(const CaseContext& ctx, const Preshear& pre) {
   kicked << "stop(duration=" << k.t_b << "); perturb(amplitude=" << k.amplitude
          << ", kick_rate=" << k.kick_rate << ", duration=" << k.duration - k.t_b << ")";
   still << "stop(duration=" << k.duration << ")";
+  // The contact-age statistics over the kicks, [t_b, end] (the control over the same window):
+  // breaks by age and exposure give Eq. 24's c_p (coupling/perturbed.hpp).
+  std::ostringstream window;
+  window << "subsection Age statistics\n  set Window start = " << k.t_b << "\nend\n";
   std::ofstream(ctx.work_dir / "kicked.prm")
-      << branch_prm(state_list(pre), kicked.str(), 0.01, false);
+      << branch_prm(state_list(pre), kicked.str(), 0.01, true) << window.str();
   std::ofstream(ctx.work_dir / "still.prm")
-      << branch_prm(state_list(pre), still.str(), 0.01, false);
+      << branch_prm(state_list(pre), still.str(), 0.01, true) << window.str();
   SlowRuns r;
   r.kicked =
       shared_dem_run(ctx, "kicked_" + to_string(ctx.tier), ctx.work_dir / "kicked.prm", pre.size());

@@ -40,3 +40,20 @@ ax.set_title("Slow relaxation under perturbations (Sec. IV)")
 ax.legend(fontsize=7)
 fig.tight_layout()
 fig.savefig(os.path.join(work, "slow_relaxation.png"), dpi=110)
+
+# Eq. 24 on the contacts: h(a) a against the age (constant = c_p under Eq. 24), pooled over the
+# kicked branches (hazard.csv, written by the driver).
+hz = os.path.join(work, "hazard.csv")
+if os.path.exists(hz):
+    d = np.loadtxt(hz, delimiter=",", skiprows=1, ndmin=2)
+    fig, ax = plt.subplots(figsize=(6.4, 4))
+    ax.errorbar(d[:, 2], d[:, 5], yerr=d[:, 6], fmt="o", label="DEM, kicked (pooled branches)")
+    ax.set_xscale("log")
+    ax.set_xlabel("contact age a")
+    ax.set_ylabel("breakage rate x age, h(a) a")
+    ax.axhline(np.sum(d[:, 3]) / np.sum(d[:, 4] / d[:, 2]), color="k", ls="--",
+               label="c_p (Eq. 24: h = c_p / a)")
+    ax.set_title("Breakage at perturbed rest (Eq. 24)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(os.path.join(work, "hazard.png"), dpi=110)
