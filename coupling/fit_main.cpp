@@ -11,7 +11,7 @@
 // amplitude), --oscillation-loss check|fit (G'' a check, the default, or fitted too),
 // --perturbed RUN.h5 (a run that stops and kicks, with age statistics over the kicks: c_p from
 // its breakage rates, Eq. 24, and c_f = c_p - c_l from its stress decay, Eq. 28; docs/theory.md
-// 10.7), --perturbed-min-age A (the youngest age of the hazard fit, default 1), --quiet.
+// 10.8), --perturbed-min-age A (the youngest age of the hazard fit, default 1), --quiet.
 #include "common/error.hpp"
 #include "common/hdf5.hpp"
 #include "coupling/fit.hpp"

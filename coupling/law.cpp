@@ -661,10 +661,22 @@ void Law::merge(State& s, bool perturbed) const {
   // Exact merges: adjacent cohorts wholly inside one bin whose rates do not depend on age,
   // born in the same slot of half the bin's width (by mean birth time), so that which cohorts
   // form a group does not depend on the step once the step divides the slots.
+  //
+  // Every decision is made with a relative tolerance tie = 1e-9 (docs/theory.md 3.7): when the
+  // step divides the edges and slots, ages and birth times land exactly on them in exact
+  // arithmetic and a time round-off of 1e-16 (another time unit, fem/law_units) would flip the
+  // comparison. A value within tie of an edge or slot boundary is taken to be on it: an age
+  // on an edge belongs to the upper bin, a cohort whose oldest contact is on the upper edge is
+  // not inside the bin, a birth time on a slot boundary opens the next slot. So a relative
+  // perturbation of the times below ~1e-10 cannot change a decision unless a value falls
+  // within that perturbation of the tolerance band's edge.
+  constexpr double tie = 1e-9;
   auto slot = [&](const Cohort& x, std::size_t k) {
     if (k + 1 == p_.bins())
       return 0.0;
-    return std::floor((s.time - x.age) / (0.5 * (p_.partition.upper(k) - p_.partition.lower(k))));
+    const double u = (s.time - x.age) / (0.5 * (p_.partition.upper(k) - p_.partition.lower(k)));
+    const double r = std::round(u);
+    return std::abs(u - r) <= tie * std::max(1.0, std::abs(u)) ? r : std::floor(u);
   };
   auto& c = s.cohorts;
   // Under the slow rates of Eqs. 24-25 long-age cohorts never merge: skip their bin lookup.
@@ -673,10 +685,10 @@ void Law::merge(State& s, bool perturbed) const {
                                              : std::numeric_limits<double>::infinity();
   std::size_t out = 0;
   for (std::size_t i = 0; i < c.size(); ++i) {
-    if (out > 0 && !(slow && c[i].age_lo >= long_start)) {
+    if (out > 0 && !(slow && c[i].age_lo >= long_start * (1.0 - tie))) {
       Cohort& older = c[out - 1];
-      const std::size_t k = bin_of(c[i].age_lo);
-      if (older.age_hi < upper_[k] && rates_age_independent(k, perturbed) &&
+      const std::size_t k = bin_of(c[i].age_lo * (1.0 + tie));
+      if (older.age_hi < upper_[k] * (1.0 - tie) && rates_age_independent(k, perturbed) &&
           slot(older, k) == slot(c[i], k)) {
         combine(older, c[i]);
         continue;

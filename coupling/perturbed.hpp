@@ -1,6 +1,6 @@
 // The slow relaxation rates of Eqs. 24-25 measured on a DEM run at perturbed rest: a run that
 // stops and then kicks (Sec. IV's environmental perturbations) with the contact-age statistics
-// accumulated over the perturbed segment (docs/theory.md 10.7).
+// accumulated over the perturbed segment (docs/theory.md 10.8).
 //
 // Eq. 24 says that at perturbed rest a contact of age a breaks at 1/tau = c_p / a, whatever its
 // age. The statistics give, per bin of the age partition, the breaks by age at break B_k and the
@@ -19,7 +19,7 @@ struct HazardBin {
   double lo = 0, hi = 0; ///< the bin's ages [lo, hi)
   /// 1/<1/a> over the bin's exposure, for an exposure density ~ a^beta inside the bin with
   /// beta from the neighbouring bins' mean densities (the density itself is not stored;
-  /// docs/theory.md 10.7).
+  /// docs/theory.md 10.8).
   double a_eff = 0;
   double breaks = 0, exposure = 0;
   double rate = 0, rate_error = 0; ///< B/E and its Poisson error sqrt(max(B, 1))/E

@@ -517,3 +517,59 @@ TEST(State, SpectrumSumsOntoThePartitionAndCohortsStayBounded) {
   for (std::size_t i = 0; i + 1 < s.cohorts.size(); ++i)
     EXPECT_GE(s.cohorts[i].age, s.cohorts[i + 1].age);
 }
+
+namespace {
+
+/// The same law in a time unit lambda times smaller (t' = lambda t): edges x lambda, rates and
+/// gamma_dot_min / lambda, formation nu_1' = nu_1 lambda^(beta - 1), onset per unit rate x lambda;
+/// stresses, stiffness scales (stress per unit strain) and q_k (stress per unit strain) unchanged.
+Parameters in_time_unit(Parameters p, double lambda) {
+  std::vector<double> edges;
+  for (std::size_t k = 0; k + 1 < p.bins(); ++k)
+    edges.push_back(p.partition.upper(k) * lambda);
+  p.partition = AgePartition(edges);
+  for (double& r : p.population_rate)
+    r /= lambda;
+  for (double& r : p.stress_rate)
+    r /= lambda;
+  p.shear_rate_min /= lambda;
+  p.formation_rest /= lambda;
+  p.formation_coefficient *= std::pow(lambda, p.formation_exponent - 1.0);
+  p.onset_stress *= lambda;
+  return p;
+}
+
+} // namespace
+
+TEST(Merge, SlotDecisionsDoNotDependOnTheTimeUnit) {
+  // Steps that divide the edges and slots put ages and birth times exactly on them, where a
+  // round-off of the times flips a merge decision (docs/theory.md 3.7): the same schedule in
+  // time units 1 and 7e-3 (fem/law_units converts to SI this way) must give the same stress.
+  Parameters p = full_law();
+  p.pressure_rate.assign(p.bins(), 0.02);
+  p.formation_coefficient = 10.0;
+  p.formation_exponent = 0.8;
+  for (double unit : {7e-3, 1.0 / 3.0, 1e-3}) {
+    const double lambda = 1.0 / unit;
+    const Law a(p), b(in_time_unit(p, lambda));
+    State sa = a.initial_state(), sb = b.initial_state();
+    double worst = 0.0;
+    std::size_t cohorts_a = 0, cohorts_b = 0;
+    auto run = [&](const Mat3& L, double dt, int steps, bool perturbed) {
+      for (int i = 0; i < steps; ++i) {
+        a.step(sa, L, dt, perturbed);
+        b.step(sb, L / lambda, dt * lambda, perturbed);
+        worst = std::max(worst, relative(b.stress(sb), a.stress(sa)));
+        cohorts_a += sa.cohorts.size();
+        cohorts_b += sb.cohorts.size();
+      }
+    };
+    run(shear(0.5), 1e-3, 3000, false);   // steady shear into the long bins
+    run(shear(-0.25), 5e-4, 1000, false); // reversal at a step that halves the slots
+    run(Mat3::Zero(), 1e-3, 1000, true);  // perturbed rest: long cohorts keep their ages
+    std::printf("time unit %g: max relative stress difference %.2e, cohort-steps %zu vs %zu\n",
+                unit, worst, cohorts_a, cohorts_b);
+    EXPECT_LT(worst, 1e-10) << "time unit " << unit;
+    EXPECT_EQ(cohorts_a, cohorts_b) << "time unit " << unit; // the same merges
+  }
+}

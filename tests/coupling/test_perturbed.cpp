@@ -1,4 +1,4 @@
-// The perturbed-rest datum (coupling/perturbed.hpp, docs/theory.md 10.7): c_p of Eq. 24 from
+// The perturbed-rest datum (coupling/perturbed.hpp, docs/theory.md 10.8): c_p of Eq. 24 from
 // breaks and exposure by age, on synthetic populations whose contacts break exactly at
 // 1/tau = c_p/a (or, the negative control, at an age-independent rate), and c_l, c_f from a
 // run file's stress series.
