@@ -194,6 +194,13 @@ __attribute__((target("avx2,fma"))) std::size_t touches_avx2(const PairScan& q, 
                                                              std::size_t k_end, Touch* touches,
                                                              std::size_t& m, std::size_t m_stop);
 
+/// touches_avx2 eight pairs at a time (AVX-512F/DQ/VL; the same arithmetic lane by lane). Stops
+/// at the first group of eight with a formation or a breakage, or with fewer than eight pairs
+/// left (the caller continues with touches_avx2); writes up to touches[m + 7].
+__attribute__((target("avx512f,avx512dq,avx512vl,avx2,fma"))) std::size_t
+touches_avx512(const PairScan& q, std::size_t k, std::size_t k_end, Touch* touches, std::size_t& m,
+               std::size_t m_stop);
+
 /// The contacts touches[0, 4 floor(m/4)) without a tangential dashpot, four at a time (AVX2 and
 /// FMA; call only where the processor has them). Returns how many it evaluated; the caller
 /// evaluates the rest with contact<false>.
@@ -201,6 +208,13 @@ __attribute__((target("avx2,fma"))) std::size_t contacts_avx2(const Params& p, c
                                                               Acc* acc, dem::PoolView pool,
                                                               const Touch* touches, std::size_t m,
                                                               Sums& y);
+
+/// The same eight contacts at a time (AVX-512F/DQ/VL; call only where the processor has them),
+/// lane by lane the arithmetic of contacts_avx2: touches[0, 8 floor(m/8)). Returns how many it
+/// evaluated; the caller evaluates the rest with contacts_avx2 and contact<false>.
+__attribute__((target("avx512f,avx512dq,avx512vl,avx2,fma"))) std::size_t
+contacts_avx512(const Params& p, const Hot* hot, Acc* acc, dem::PoolView pool, const Touch* touches,
+                std::size_t m, Sums& y);
 #endif
 
 } // namespace enduring::dem::kernel

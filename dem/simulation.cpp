@@ -119,6 +119,7 @@ Simulation::Simulation(Config config, const Checkpoint& c)
 }
 
 Simulation::Checkpoint Simulation::checkpoint() const {
+  sync();
   Checkpoint c;
   c.steps = steps_;
   c.system = system_;
@@ -181,12 +182,14 @@ double Simulation::strain_at(double t) const {
 }
 
 void Simulation::step() {
-  if (config_.barostat.enabled)
+  if (config_.barostat.enabled) {
+    sync(); // the barostat reads the velocities; its kicks use the step's eps_dot_z
     strain_rate_z_ = barostat_rate();
-  kick_drift();
+  }
+  kick_drift(); // with the last step's second half kick, if pending
   update_neighbours();
   compute_forces(true);
-  kick();
+  kick_pending_ = true; // the second half kick: in the next kick_drift, or sync()
   perturb();
   notify_observers();
 }
@@ -232,10 +235,13 @@ inline void wrap_near(const Box& box, Vec3& x) {
 
 } // namespace
 
-// The first pass of a step, fused: half kick u += dt/2 (F/m - gamma_dot u_z e_x),
+// The first pass of a step, fused: if pending, the last step's second half kick (kick(): the
+// per-thread force buffers summed, u += dt/2 (F/m - gamma_dot u_z e_x) from the half-step
+// velocities in hot_, the same arithmetic); half kick u += dt/2 (F/m - gamma_dot u_z e_x),
 // omega += dt/2 T/I; drift x += u dt + z_mid (strain(t+dt) - strain(t)) e_x, wrap; the
 // velocities predicted for t + dt with the forces of t (second-order dashpots); the pair
-// loop's particle data; zero force buffer 0 for the evaluation.
+// loop's particle data (the half-step u, w: System's velocities are left stale until sync());
+// zero force buffer 0 for the evaluation.
 void Simulation::kick_drift() {
   const double dt = config_.dt;
   const double h = 0.5 * dt;
@@ -261,10 +267,14 @@ void Simulation::kick_drift() {
   const double baro_den = 1.0 / (1.0 + h * ez), baro_num = 1.0 - h * ez;
   const std::size_t n = system_.size();
   const unsigned nt = config_.threads;
-  // The particle loop, with the barostat's terms compiled in or out.
-  auto pass = [&](auto barostat, unsigned t) {
+  // A pending kick never meets the barostat (step() syncs first).
+  const bool pending = kick_pending_ && !baro;
+  // The particle loop, with the barostat's terms and the pending kick compiled in or out.
+  auto pass = [&](auto barostat, auto with_kick, unsigned t) {
     constexpr bool Baro = decltype(barostat)::value;
-    double work = 0.0, work_z = 0.0, max2 = 0.0;
+    constexpr bool Kick = decltype(with_kick)::value;
+    static_assert(!(Baro && Kick), "the barostat syncs before the step");
+    double work = 0.0, work_z = 0.0, max2 = 0.0, work_kick = 0.0;
     kernel::Acc* acc = acc_[0].data();
     kernel::Hot* hot = hot_.data();
     Vec3* velocity = system_.velocity.data();
@@ -280,9 +290,25 @@ void Simulation::kick_drift() {
     const std::size_t end = ThreadPool::begin(n, t + 1, nt);
     for (std::size_t i = ThreadPool::begin(n, t, nt); i < end; ++i) {
       kernel::Hot& e = hot[i];
-      Vec3 u = velocity[i];
-      Vec3 w = spin[i];
+      Vec3 u, w;
       const double hm = h_ * e.inv_mass, hi = h_ * e.inv_inertia;
+      if constexpr (Kick) {
+        // kick(), the same arithmetic, without the store to System.
+        for (unsigned s = 1; s < nt && table_.first(s) <= i; ++s) {
+          acc[i].f += acc_[s][i].f;
+          acc[i].t += acc_[s][i].t;
+          acc_[s][i].f = acc_[s][i].t = Vec3::Zero();
+        }
+        const Vec3 half = e.u;
+        u = half + hm * acc[i].f;
+        const double uz = 0.5 * (half.z() + u.z());
+        u.x() -= h_ * rate0_ * uz; // SLLOD: -gamma_dot u_z e_x
+        work_kick -= mass[i] * 0.5 * (half.x() + u.x()) * rate0_ * uz * h_;
+        w = e.w + hi * acc[i].t;
+      } else {
+        u = velocity[i];
+        w = spin[i];
+      }
       const Vec3 old = u;
       const Vec3 fi = acc[i].f, ti = acc[i].t;
       u += hm * fi;
@@ -306,8 +332,6 @@ void Simulation::kick_drift() {
       wrap_near(box, x);
       const Vec3 pd = displacement[i] + d;
       max2 = std::max(max2, pd.squaredNorm());
-      velocity[i] = u;
-      spin[i] = w;
       position[i] = x;
       displacement[i] = pd;
 
@@ -324,13 +348,21 @@ void Simulation::kick_drift() {
     partial_[t].work = work;
     partial_[t].work_z = work_z;
     partial_[t].max2 = max2;
+    partial_[t].work_kick = work_kick;
   };
   pool_->run([&](unsigned t) {
     if (baro)
-      pass(std::true_type{}, t);
+      pass(std::true_type{}, std::false_type{}, t);
+    else if (pending)
+      pass(std::false_type{}, std::true_type{}, t);
     else
-      pass(std::false_type{}, t);
+      pass(std::false_type{}, std::false_type{}, t);
   });
+  if (pending) { // the kick's work first, as with a separate pass
+    for (unsigned t = 0; t < nt; ++t)
+      ledger_.work_kinetic += partial_[t].work_kick;
+    kick_pending_ = false;
+  }
   double max2 = 0.0;
   for (unsigned t = 0; t < nt; ++t) {
     ledger_.work_kinetic += partial_[t].work;
@@ -340,8 +372,9 @@ void Simulation::kick_drift() {
   max_peculiar_ = std::sqrt(max2);
 }
 
-// The second half kick; with several threads it first sums the per-thread force buffers
-// into buffer 0 in thread order (and clears them for the next evaluation).
+// The deferred second half kick (sync()): from the half-step velocities and spins in hot_
+// into System; with several threads it first sums the per-thread force buffers into buffer 0
+// in thread order (and clears them for the next evaluation).
 void Simulation::kick() {
   const double h = 0.5 * config_.dt;
   const double rate = shear_rate();
@@ -369,7 +402,7 @@ void Simulation::kick() {
       }
       const Vec3 fi = acc[i].f;
       const double hm = h_ * hot[i].inv_mass, m = mass[i];
-      const Vec3 old = velocity[i];
+      const Vec3 old = hot[i].u;
       Vec3 u = old + hm * fi;
       if constexpr (Baro) {
         u.z() = (old.z() * num_ + hm * fi.z()) * den_;
@@ -380,7 +413,7 @@ void Simulation::kick() {
       u.x() -= h_ * rate_ * uz; // SLLOD: -gamma_dot u_z e_x
       work -= m * 0.5 * (old.x() + u.x()) * rate_ * uz * h_;
       velocity[i] = u;
-      spin[i] += (h_ * hot[i].inv_inertia) * acc[i].t;
+      spin[i] = hot[i].w + (h_ * hot[i].inv_inertia) * acc[i].t;
     }
     partial_[t].work = work;
     partial_[t].work_z = work_z;
@@ -395,6 +428,7 @@ void Simulation::kick() {
     ledger_.work_kinetic += partial_[t].work;
     ledger_.work_barostat += partial_[t].work_z;
   }
+  kick_pending_ = false;
 }
 
 /// The pair loop's data at a state between steps (construction): velocities are both the
@@ -435,10 +469,10 @@ void Simulation::set_particle_constants() {
 }
 
 void Simulation::size_touch_buffers() {
-  // A chunk is evaluated once it holds touch_chunk_ contacts; it may overshoot by two groups of
-  // four pairs.
+  // A chunk is evaluated once it holds touch_chunk_ contacts; it may overshoot by a group of
+  // eight pairs (AVX-512 scan) and a scalar group of four.
   for (std::vector<kernel::Touch>& t : touch_)
-    t.resize(touch_chunk_ + 8);
+    t.resize(touch_chunk_ + 12);
   pair_first_.resize(table_.pairs());
   for (std::size_t i = 0; i < table_.particles(); ++i)
     std::fill(pair_first_.begin() + table_.begin(i), pair_first_.begin() + table_.end(i),
@@ -541,8 +575,11 @@ ENDURING_DEM_INLINE void Simulation::pair_loop(unsigned thread, const kernel::Pa
     const PoolView pool = table_.pool_view(thread);
     std::size_t c = 0;
 #if ENDURING_DEM_X86
-    if constexpr (Simd && !Dashpot)
-      c = kernel::contacts_avx2(p, hot, acc, pool, touching, m, sums);
+    if constexpr (Simd && !Dashpot) {
+      if (avx512_)
+        c = kernel::contacts_avx512(p, hot, acc, pool, touching, m, sums);
+      c += kernel::contacts_avx2(p, hot, acc, pool, touching + c, m - c, sums);
+    }
 #endif
     for (; c < m; ++c)
       kernel::contact<Dashpot>(p, hot, acc, pool, force_pool, touching[c], sums);
@@ -620,6 +657,8 @@ ENDURING_DEM_INLINE void Simulation::pair_loop(unsigned thread, const kernel::Pa
 #if ENDURING_DEM_X86
     if constexpr (Simd) {
       scan_data.slots = slots;
+      if (avx512_)
+        k = kernel::touches_avx512(scan_data, k, k_end, touching, m, touch_chunk_);
       k = kernel::touches_avx2(scan_data, k, k_end, touching, m, touch_chunk_);
     }
 #endif
@@ -653,6 +692,15 @@ Simulation::pair_loop_avx2(unsigned thread, const kernel::Params& p, bool dashpo
 void Simulation::allow_simd(bool on) {
 #if ENDURING_DEM_X86
   avx2_ = on && cpu_has_avx2();
+  avx512_ = on && cpu_has_avx512();
+#else
+  (void)on;
+#endif
+}
+
+void Simulation::allow_avx512(bool on) {
+#if ENDURING_DEM_X86
+  avx512_ = on && avx2_ && cpu_has_avx512();
 #else
   (void)on;
 #endif
@@ -685,6 +733,7 @@ void Simulation::perturb() {
   const std::size_t n = system_.size();
   if (!state.perturbed || n < 2)
     return;
+  sync(); // the kicks change the velocities after the step's second half kick
   const Segment& seg = sched.segments()[state.segment];
   std::poisson_distribution<long> count(seg.kick_rate * double(n) * config_.dt);
   std::uniform_int_distribution<std::size_t> pick(0, n - 1);
@@ -726,6 +775,7 @@ void Simulation::notify_observers() {
 }
 
 Observables Simulation::observables() const {
+  sync();
   Observables o;
   o.time = time();
   o.strain = strain();

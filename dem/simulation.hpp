@@ -11,7 +11,8 @@
 //
 // One step (Simulation::step) is the sequence
 //   (barostat)     eps_dot_z from sigma_zz now, if Config::barostat is on
-//   kick_drift     one fused pass: u += dt/2 (F/m - gamma_dot u_z e_x), omega += dt/2 T/I;
+//   kick_drift     one fused pass: (the last step's second half kick, see below)
+//                  u += dt/2 (F/m - gamma_dot u_z e_x), omega += dt/2 T/I;
 //                  x += u dt + z_mid (strain(t+dt) - strain(t)) e_x, (z *= exp(eps_dot_z dt)),
 //                  wrap; the velocities predicted for t + dt; the pair loop's particle data;
 //                  force buffer 0 cleared
@@ -20,33 +21,43 @@
 //                  with the half-step velocities (as the positions do); dashpots use
 //                  velocities predicted for the evaluation time, u + dt/2 F_old/m, so that
 //                  damping and its dissipation are second order in dt
-//   kick           (sums the per-thread force buffers first), second half kick
+//   (kick)         second half kick, deferred: see below
 //   perturb        random kicks, during perturb segments of the schedule only
 //   notify_observers   formation/breakage events to the ContactObservers
 //
+// The deferred second half kick. Between steps the half-step velocities and spins live in the
+// pair loop's records (kernel::Hot u, w) and the forces in the per-thread buffers; the second
+// half kick (which first sums the per-thread force buffers) is done by the next step's
+// kick_drift in the same particle pass, with the same arithmetic as separate passes (so a run
+// is bitwise the one with a separate kick: one particle pass and one thread-pool dispatch per
+// step fewer). Whatever reads or sets the velocities, spins or forces between steps (system(),
+// observables(), checkpoint(), force(), set_velocity(), the barostat, perturb segments) first
+// calls sync(), which does the kick into System (the next step then starts from System).
+//
 // Data layout: System holds structure-of-arrays particle data indexed by particle id (never
-// reordered). The pair loop reads positions and radii from System and a per-particle record of
-// two cache lines (kernel::Hot: half-step and predicted velocities and spins, radius, inverse
-// radius, mass and moment of inertia) written by kick_drift; forces and torques go to
+// reordered; its velocities and spins are current only after sync()). The pair loop reads
+// positions and radii from System and a per-particle record of two cache lines (kernel::Hot:
+// half-step and predicted velocities and spins, radius, inverse radius, mass and moment of
+// inertia) written by kick_drift; forces and torques go to
 // per-thread kernel::Acc records (each padded to four doubles). ContactTable is the Verlet list
 // in CSR form (pairs i < j, partners sorted; Simulation keeps the first particle of each pair
 // too) with a slot per pair pointing to the contact history (StoredContact, 64 bytes: spring,
 // dashpot force, branch, birth time) in per-thread pools that grow by blocks and stay in place
 // across rebuilds. The pair loop scans the pairs of its thread in order (minimum image,
-// overlap test; four at a time with AVX2), collects the touching ones of a chunk into a buffer
-// (opening and closing contacts on the way), and evaluates each chunk with the contact kernel
-// (pair_kernel.hpp: four contacts per AVX2 operation in structure-of-arrays registers, the
-// remainder and the portable build one at a time; the tangential spring carried without
-// trigonometry, carry_spring_tan). On x86-64 processors with AVX2 and FMA these run in copies
-// compiled for them (chosen at start-up with __builtin_cpu_supports; bitwise reproducible on a
-// given machine; the portable path agrees to round-off, tests/dem Kernel.*).
-// With n threads the pairs are split into n contiguous ranges of i of about equal pair
-// counts; each thread writes forces and torques into its own buffer, and the buffers are
-// summed in thread order, so a run is bitwise reproducible for a given thread count (and
-// continues bit-identically from a Checkpoint). Events are collected per thread and delivered
-// in order of (i, j), which does not depend on the thread count. The full contact moment and
-// the elastic energies are summed from the stored contacts when observables() asks; the loop
-// sums only the xz and zz moments the ledger and the barostat need every step.
+// overlap test; four at a time with AVX2, eight with AVX-512), collects the touching ones of a
+// chunk into a buffer (opening and closing contacts on the way), and evaluates each chunk with the
+// contact kernel (pair_kernel.hpp: four contacts per AVX2 operation in structure-of-arrays
+// registers, the remainder and the portable build one at a time; the tangential spring carried
+// without trigonometry, carry_spring_tan; eight contacts per operation with AVX-512, the same lane
+// arithmetic). On x86-64 processors with AVX2 and FMA these run in copies compiled for them (chosen
+// at start-up with __builtin_cpu_supports; bitwise reproducible on a given machine; the portable
+// path agrees to round-off, tests/dem Kernel.*). With n threads the pairs are split into n
+// contiguous ranges of i of about equal pair counts; each thread writes forces and torques into its
+// own buffer, and the buffers are summed in thread order, so a run is bitwise reproducible for a
+// given thread count (and continues bit-identically from a Checkpoint). Events are collected per
+// thread and delivered in order of (i, j), which does not depend on the thread count. The full
+// contact moment and the elastic energies are summed from the stored contacts when observables()
+// asks; the loop sums only the xz and zz moments the ledger and the barostat need every step.
 //
 // Torques use the contact point at the middle of the overlap, arm R_a - Delta/2 from a and
 // R_b - Delta/2 from b: both particles see the force at the same point, so the total (orbital
@@ -126,21 +137,40 @@ public:
   double strain() const { return strain_at(time()); }
 
   const Config& config() const { return config_; }
-  const System& system() const { return system_; }
+  /// The particles now (velocities and spins synchronised: sync()).
+  const System& system() const {
+    sync();
+    return system_;
+  }
   const ContactTable& contacts() const { return table_; }
   const NeighbourSearch& neighbours() const { return search_; }
   /// Force and torque on particle i at the last evaluation.
-  const Vec3& force(std::size_t i) const { return acc_[0][i].f; }
-  const Vec3& torque(std::size_t i) const { return acc_[0][i].t; }
+  const Vec3& force(std::size_t i) const {
+    sync();
+    return acc_[0][i].f;
+  }
+  const Vec3& torque(std::size_t i) const {
+    sync();
+    return acc_[0][i].t;
+  }
   /// Evaluate contacts with the portable kernel even where AVX2 is available (tests compare
   /// the two; true restores the default).
   void allow_simd(bool on);
+  /// Evaluate contacts four at a time (AVX2) even where the eight-lane AVX-512 kernel is
+  /// available (tests compare the two; true restores the default).
+  void allow_avx512(bool on);
 
   /// Perturbations between steps (random kicks, prescribed motions in tests): set the
   /// peculiar velocity or the spin of particle i (not booked in the energy ledger). Positions
   /// change only through step().
-  void set_velocity(std::size_t i, const Vec3& u) { system_.velocity.at(i) = u; }
-  void set_spin(std::size_t i, const Vec3& omega) { system_.spin.at(i) = omega; }
+  void set_velocity(std::size_t i, const Vec3& u) {
+    sync();
+    system_.velocity.at(i) = u;
+  }
+  void set_spin(std::size_t i, const Vec3& omega) {
+    sync();
+    system_.spin.at(i) = omega;
+  }
 
   Observables observables() const;
   /// The contact of particles i and j (either order) at the last evaluation, if they touch.
@@ -161,6 +191,7 @@ private:
   /// Per-thread sums of the particle passes.
   struct alignas(64) Partial {
     double work = 0.0, max2 = 0.0, work_z = 0.0; ///< work_z: the barostat's SLLOD term
+    double work_kick = 0.0; ///< the deferred half kick's SLLOD work (added before `work`)
   };
 
   /// The full state of contact (i < j) from what the table keeps.
@@ -170,6 +201,12 @@ private:
   ContactSample last_sample(std::size_t i, std::size_t j, const StoredContact& st,
                             const Vec3* ft) const;
   void kick_drift();
+  /// The deferred second half kick into System, if one is pending (see the design note). Const
+  /// because the state it completes is the one the const accessors describe.
+  void sync() const {
+    if (kick_pending_)
+      const_cast<Simulation*>(this)->kick();
+  }
   void kick();
   void update_neighbours();
   void compute_forces(bool accumulate);
@@ -191,7 +228,12 @@ private:
   static bool cpu_has_avx2() {
     return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
   }
+  static bool cpu_has_avx512() {
+    return cpu_has_avx2() && __builtin_cpu_supports("avx512f") &&
+           __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl");
+  }
   bool avx2_ = cpu_has_avx2();
+  bool avx512_ = cpu_has_avx512();
 #endif
   double barostat_rate() const;
   double shear_rate_at(double t) const;
@@ -210,6 +252,9 @@ private:
   std::unique_ptr<ThreadPool> pool_;
 
   std::uint64_t steps_ = 0;
+  /// The last step's second half kick is not yet done: System's velocities and spins are stale,
+  /// the half-step ones are in hot_ (u, w) and the forces in the per-thread buffers.
+  bool kick_pending_ = false;
   double strain_rate_z_ = 0.0;                ///< the barostat's eps_dot_z during the current step
   std::vector<std::vector<kernel::Acc>> acc_; ///< forces and torques per thread; [0]: the sum
   std::vector<Tally> tallies_;

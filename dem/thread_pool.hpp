@@ -1,6 +1,7 @@
 // A fixed set of worker threads that run one function on every thread index and wait for all
 // of them (the caller is thread 0). Work is split by index, so results do not depend on timing.
-// Waiting spins briefly (a DEM step dispatches a few short tasks) and then blocks.
+// Waiting polls briefly, then polls with sched_yield() for up to half a millisecond (a DEM step
+// dispatches two short tasks), then blocks (thread_pool.cpp).
 #pragma once
 
 #include <atomic>
@@ -35,6 +36,7 @@ private:
   const std::function<void(unsigned)>* task_ = nullptr;
   std::atomic<std::size_t> generation_{0};
   std::atomic<unsigned> pending_{0};
+  std::atomic<unsigned> sleepers_{0}; ///< workers blocked on start_ (run() notifies only then)
   bool stop_ = false;
 };
 

@@ -452,3 +452,132 @@ TEST(Kernel, FourLaneKernelEqualsPortableKernel) {
 
 } // namespace
 } // namespace enduring::dem
+
+namespace enduring::dem {
+namespace {
+
+/// A dense polydisperse packing sheared at rate 1 (the kernel tests' start): many contacts,
+/// sliding, formations and breaks.
+Simulation::Checkpoint dense_sheared_checkpoint(const Config& cfg) {
+  System start = fcc_lattice(4, 0.74);
+  assign_random_velocities(start, 1.0, 3, 1.0);
+  std::mt19937_64 grow(9);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  for (std::size_t i = 0; i < start.size(); ++i) {
+    const double r = 1.0 + 0.03 * u01(grow);
+    start.radius[i] = r;
+    start.mass[i] = r * r * r;
+    start.inertia[i] = 0.4 * start.mass[i] * r * r;
+  }
+  Simulation pre(cfg, start);
+  for (int k = 0; k < 1500; ++k)
+    pre.step();
+  return pre.checkpoint();
+}
+
+/// Positions, velocities and spins, bit for bit.
+bool same_state(const Simulation& a, const Simulation& b) {
+  const System &x = a.system(), &y = b.system();
+  const std::size_t bytes = x.size() * sizeof(Vec3);
+  return std::memcmp(x.position.data(), y.position.data(), bytes) == 0 &&
+         std::memcmp(x.velocity.data(), y.velocity.data(), bytes) == 0 &&
+         std::memcmp(x.spin.data(), y.spin.data(), bytes) == 0;
+}
+
+/// The eight-lane AVX-512 pair scan and kernel do the four-lane code's lane arithmetic (the
+/// compiler may fuse the multiply-adds of |d|^2 differently), and add the forces in the same
+/// contact order: forces, torques, springs and tallies agree to round-off with the four-lane
+/// path over 200 steps of a sheared dense packing (linear and Hertz with tension clipped, with
+/// sliding, formations and breaks). A wrong lane or transpose would differ at O(1).
+TEST(Kernel, EightLaneKernelEqualsFourLaneKernel) {
+#if ENDURING_DEM_X86
+  if (!(__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
+        __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx2") &&
+        __builtin_cpu_supports("fma")))
+    GTEST_SKIP() << "no AVX-512 on this processor";
+#else
+  GTEST_SKIP() << "no eight-lane kernel on this architecture";
+#endif
+  for (const bool hertz : {false, true}) {
+    Config cfg;
+    cfg.shear = steady_shear(1.0);
+    if (hertz) {
+      cfg.contact.exponent = 1.5;
+      cfg.contact.forbid_tension = true;
+      cfg.dt = 5e-5;
+    }
+    const Simulation::Checkpoint c = dense_sheared_checkpoint(cfg);
+    Simulation a(cfg, c), b(cfg, c);
+    b.allow_avx512(false);
+    double worst = 0.0;
+    for (int k = 0; k < 200; ++k) {
+      a.step();
+      b.step();
+      double scale = 0.0;
+      const double diff = force_difference(a, b, scale);
+      worst = std::max(worst, diff / scale);
+    }
+    std::printf("hertz %d: eight vs four lanes, largest force difference / largest force %.3g\n",
+                int(hertz), worst);
+    EXPECT_LT(worst, 1e-11) << "hertz = " << hertz;
+    EXPECT_GT(a.contacts().active(), 200u);
+    const std::size_t n = a.system().size();
+    std::size_t compared = 0;
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::size_t j = i + 1; j < n; ++j) {
+        const std::optional<ContactState> x = a.contact_state(i, j), y = b.contact_state(i, j);
+        ASSERT_EQ(x.has_value(), y.has_value()) << i << "-" << j;
+        if (!x)
+          continue;
+        ++compared;
+        EXPECT_EQ(x->birth_time, y->birth_time);
+        EXPECT_LT((x->spring - y->spring).norm(), 1e-11 * y->spring.norm() + 1e-14);
+      }
+    EXPECT_EQ(compared, a.contacts().active());
+    const Observables oa = a.observables(), ob = b.observables();
+    EXPECT_GT(ob.ledger.dissipated_sliding, 0.0);
+    EXPECT_NEAR(oa.ledger.dissipated(), ob.ledger.dissipated(), 1e-10 * ob.ledger.dissipated());
+    EXPECT_NEAR(oa.ledger.work_shear(), ob.ledger.work_shear(),
+                1e-10 * std::abs(ob.ledger.work_shear()));
+  }
+}
+
+/// The second half kick deferred into the next step's particle pass (design note in
+/// simulation.hpp) is bitwise the separate kick: a run that synchronises after every step (by
+/// reading the system, its forces and observables) and one that never does reach the same
+/// state and the same energy ledger, on one and on two threads; a checkpoint taken from the
+/// deferred state continues bit-identically. Negative control: a run with one step fewer
+/// differs.
+TEST(Determinism, DeferredKickEqualsSeparateKick) {
+  for (const unsigned threads : {1u, 2u}) {
+    Config cfg;
+    cfg.shear = steady_shear(1.0);
+    cfg.threads = threads;
+    const Simulation::Checkpoint c = dense_sheared_checkpoint(cfg);
+    Simulation deferred(cfg, c), synced(cfg, c), shorter(cfg, c);
+    double force_sum = 0.0;
+    for (int k = 0; k < 400; ++k) {
+      deferred.step();
+      synced.step();
+      force_sum += synced.force(k % synced.system().size()).norm();
+      if (k < 399)
+        shorter.step();
+    }
+    EXPECT_GT(force_sum, 0.0);
+    EXPECT_TRUE(same_state(deferred, synced)) << "threads = " << threads;
+    EXPECT_FALSE(same_state(shorter, synced)) << "threads = " << threads;
+    const EnergyLedger ld = deferred.observables().ledger, ls = synced.observables().ledger;
+    EXPECT_EQ(std::memcmp(&ld, &ls, sizeof(EnergyLedger)), 0) << "threads = " << threads;
+    // Both are synchronised now; 100 more steps from a checkpoint of one equal 100 more of the
+    // other.
+    Simulation resumed(cfg, deferred.checkpoint());
+    for (int k = 0; k < 100; ++k) {
+      resumed.step();
+      synced.step();
+    }
+    EXPECT_TRUE(same_state(resumed, synced)) << "threads = " << threads;
+  }
+}
+
+} // namespace
+} // namespace enduring::dem
