@@ -30,6 +30,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <stdexcept>
 #include <time.h>
@@ -211,8 +212,16 @@ struct CouetteCell::Impl {
     double sum = 0.0;
     for (unsigned k = 0; k < nr; ++k)
       sum += std::pow(q, k);
-    for (unsigned k = 0; k < nr; ++k)
-      steps[0].push_back((p.outer_radius - p.inner_radius) * std::pow(q, k) / sum);
+    // The graded coarse cells, each one in the subdivided zone split into equal parts.
+    double r = p.inner_radius;
+    for (unsigned k = 0; k < nr; ++k) {
+      const double width = (p.outer_radius - p.inner_radius) * std::pow(q, k) / sum;
+      const unsigned parts =
+          p.subdivision_radius > 0.0 && !(r < p.subdivision_radius) ? 1 : p.radial_subdivisions;
+      for (unsigned j = 0; j < parts; ++j)
+        steps[0].push_back(width / parts);
+      r += width;
+    }
     steps[1].assign(p.axial_cells, p.height / p.axial_cells);
     GridGenerator::subdivided_hyper_rectangle(tria, steps, Point<2>(p.inner_radius, 0.0),
                                               Point<2>(p.outer_radius, p.height), true);
@@ -927,6 +936,126 @@ struct CouetteCell::Impl {
     return out;
   }
 
+  // The locally owned cells crossed by the line z (half-open in z, as radial_profile), in
+  // radial order, with their velocity dof values: the FE shear rate at any radius of each.
+  struct LineCell {
+    double lo, hi, y; // radial extent, unit coordinate of the line
+    Vector<double> values;
+  };
+  std::vector<LineCell> line_cells(double z) const {
+    PETScWrappers::MPI::Vector ghost(owned, relevant, comm);
+    ghost = u;
+    std::vector<LineCell> cells;
+    for (const auto& cell : dof.active_cell_iterators()) {
+      if (!cell->is_locally_owned())
+        continue;
+      const Point<2> lo = cell->vertex(0), hi = cell->vertex(3);
+      const double y = (z - lo[1]) / (hi[1] - lo[1]);
+      if (!unit_point_in(y, lo[1] <= 0.0))
+        continue;
+      LineCell c{lo[0], hi[0], y, Vector<double>(fe.n_dofs_per_cell())};
+      cell->get_dof_values(ghost, c.values);
+      cells.push_back(std::move(c));
+    }
+    std::sort(cells.begin(), cells.end(),
+              [](const LineCell& a, const LineCell& b) { return a.lo < b.lo; });
+    return cells;
+  }
+
+  // gamma_h = r d(u_h/r)/dr of a line cell at radius r in [lo, hi].
+  double shear_rate_at(const LineCell& c, double r) const {
+    const Point<2> x((r - c.lo) / (c.hi - c.lo), c.y);
+    double uval = 0.0, du = 0.0;
+    for (unsigned i = 0; i < fe.n_dofs_per_cell(); ++i) {
+      uval += c.values(i) * fe.shape_value(i, x);
+      du += c.values(i) * fe.shape_grad(i, x)[0] / (c.hi - c.lo);
+    }
+    return du - uval / r;
+  }
+
+  // The band width of CouetteCell::shear_band_width. Each cell is sampled at 33 radii; the
+  // maximum is polished by golden-section search between the neighbours of the best sample,
+  // a crossing by bisection between the last sample before and the first after it (both to
+  // round-off), so the width is a continuous function of the FE field and converges with it.
+  double shear_band_width(double z, double fraction) const {
+    const std::vector<LineCell> cells = line_cells(z);
+    constexpr unsigned samples = 32;
+    const auto rate = [&](const LineCell& c, double r) { return std::abs(shear_rate_at(c, r)); };
+    double peak = 0.0;
+    for (const auto& c : cells) {
+      const double dr = (c.hi - c.lo) / samples;
+      unsigned best = 0;
+      double best_value = -1.0;
+      for (unsigned k = 0; k <= samples; ++k) {
+        const double v = rate(c, c.lo + k * dr);
+        if (v > best_value) {
+          best_value = v;
+          best = k;
+        }
+      }
+      double a = c.lo + (best > 0 ? best - 1 : 0) * dr;
+      double b = c.lo + std::min(best + 1, samples) * dr;
+      const double g = 0.5 * (std::sqrt(5.0) - 1.0);
+      double x1 = b - g * (b - a), x2 = a + g * (b - a), f1 = rate(c, x1), f2 = rate(c, x2);
+      for (int it = 0; it < 80 && b - a > 1e-14 * std::abs(b); ++it) {
+        if (f1 < f2) {
+          a = x1;
+          x1 = x2;
+          f1 = f2;
+          x2 = a + g * (b - a);
+          f2 = rate(c, x2);
+        } else {
+          b = x2;
+          x2 = x1;
+          f2 = f1;
+          x1 = b - g * (b - a);
+          f1 = rate(c, x1);
+        }
+      }
+      peak = std::max({peak, best_value, f1, f2});
+    }
+    peak = Utilities::MPI::max(peak, comm);
+    const double gap = p.outer_radius - p.inner_radius;
+    if (!(peak > 0.0))
+      return gap;
+    const double threshold = fraction * peak;
+    // The smallest radius >= from where holds(|gamma_h|) is true, over all ranks (inf: none).
+    const auto first = [&](double from, const std::function<bool(double)>& holds) {
+      double found = std::numeric_limits<double>::infinity();
+      for (const auto& c : cells) {
+        if (c.hi <= from)
+          continue;
+        if (c.lo >= found)
+          break;
+        const double a = std::max(c.lo, from);
+        if (holds(rate(c, a))) {
+          found = std::min(found, a);
+          continue;
+        }
+        double before = a;
+        for (unsigned k = 1; k <= samples; ++k) {
+          const double r = a + k * (c.hi - a) / samples;
+          if (holds(rate(c, r))) {
+            double lo = before, hi = r;
+            for (int it = 0; it < 100 && hi - lo > 1e-15 * hi; ++it) {
+              const double mid = 0.5 * (lo + hi);
+              (holds(rate(c, mid)) ? hi : lo) = mid;
+            }
+            found = std::min(found, hi);
+            break;
+          }
+          before = r;
+        }
+      }
+      return Utilities::MPI::min(found, comm);
+    };
+    const double reached = first(p.inner_radius, [&](double v) { return v >= threshold; });
+    if (!std::isfinite(reached))
+      return gap;
+    const double edge = first(reached, [&](double v) { return v < threshold; });
+    return std::isfinite(edge) ? edge - p.inner_radius : gap;
+  }
+
   FieldErrors errors(const std::function<double(double, double)>& velocity,
                      const std::function<double(double, double)>& shear_rate) const {
     PETScWrappers::MPI::Vector ghost(owned, relevant, comm);
@@ -1078,6 +1207,9 @@ void CouetteCell::set_outer_wall(OuterWall w) {
 }
 std::vector<ProfilePoint> CouetteCell::radial_profile(double z, unsigned points) const {
   return impl_->radial_profile(z, points);
+}
+double CouetteCell::shear_band_width(double z, double fraction) const {
+  return impl_->shear_band_width(z, fraction);
 }
 FieldErrors CouetteCell::errors(const std::function<double(double, double)>& velocity,
                                 const std::function<double(double, double)>& shear_rate) const {

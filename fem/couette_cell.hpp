@@ -37,6 +37,12 @@ struct CellParameters {
   /// Width of the outermost over the innermost coarse radial cell (geometric grading, >= 1
   /// concentrates cells at the inner wall).
   double radial_grading = 1.0;
+  /// Each coarse radial cell whose inner radius is below subdivision_radius (0: every cell) is
+  /// split into this many equal radial cells (in r only; the mesh stays a conforming tensor
+  /// mesh). Doubling it halves h everywhere in that zone: the refinement study of the
+  /// shear-band width (fem/README.md, "Profiles, shear band").
+  unsigned radial_subdivisions = 1;
+  double subdivision_radius = 0.0;
   unsigned global_refinements = 0;
   unsigned inner_wall_refinements = 0; ///< extra refinements of the cells touching r = R_i
   unsigned degree = 2;                 ///< FE_Q(p)
@@ -168,6 +174,12 @@ public:
   /// Fields at `points` radii r_k = R_i + (k + 1/2)(R_o - R_i)/points on the line z; the same
   /// result on every rank. Collective.
   std::vector<ProfilePoint> radial_profile(double z, unsigned points) const;
+  /// Shear-band width on the FE field along the line z: the distance from the inner wall to
+  /// the first radius where |gamma_h| = |r d(u_h/r)/dr| falls below fraction * max |gamma_h|
+  /// after having reached it, the maximum and the crossing found on the finite-element
+  /// function itself (sampled per cell, then golden-section / bisection to round-off), not on
+  /// sampled profile points; the gap if it never falls below. Collective, same on every rank.
+  double shear_band_width(double z, double fraction) const;
   /// L2 errors against an exact velocity u(r, z) and shear rate gamma(r, z). Collective.
   FieldErrors errors(const std::function<double(double, double)>& velocity,
                      const std::function<double(double, double)>& shear_rate) const;
@@ -187,8 +199,9 @@ private:
   std::unique_ptr<Impl> impl_;
 };
 
-/// Shear-band width: distance from the inner wall to where |gamma| first falls below
-/// fraction * max |gamma| along the profile (linear interpolation), the gap if it never does.
+/// Shear-band width of sampled profile points: distance from the inner wall to where |gamma|
+/// first falls below fraction * max |gamma| over the points (linear interpolation between
+/// them), the gap if it never does. CouetteCell::shear_band_width works on the FE field.
 double shear_band_width(const std::vector<ProfilePoint>& profile, double fraction,
                         double inner_radius, double outer_radius);
 

@@ -137,6 +137,13 @@ void declare_cell_parameters(params::Registry& r) {
   r.declare("Radial grading", "1", P::Double(1e-3, 1e3),
             "Width of the outermost over the innermost coarse radial cell (geometric); > 1 "
             "concentrates cells at the inner wall, where the shear band forms.");
+  r.declare("Radial subdivisions", "1", P::Integer(1, 4096),
+            "Each coarse radial cell inside Subdivision radius is split into this many equal "
+            "radial cells (in r only, no hanging nodes): doubling it halves h there, the "
+            "refinement study of the shear-band width.");
+  r.declare("Subdivision radius", "0", P::Double(0),
+            "Radial subdivisions apply to the coarse cells whose inner radius is below this "
+            "(length; 0: every cell). Put it beyond the band edge to refine the band only.");
   r.declare("Global refinements", "0", P::Integer(0, 12), "Uniform refinements of the mesh.");
   r.declare("Inner wall refinements", "0", P::Integer(0, 12),
             "Extra refinements of the cells touching the inner wall (hanging nodes).");
@@ -219,8 +226,9 @@ void declare_cell_parameters(params::Registry& r) {
   r.declare("Profile points", "50", P::Integer(2, 100000), "Radii per profile.");
   r.declare("Profile height", "0.5", P::Double(0, 1), "z / H of the profile line.");
   r.declare("Band threshold", "0.1", P::Double(0, 1),
-            "Shear-band width: distance from the inner wall to where |gamma| falls below this "
-            "fraction of its maximum on the profile.");
+            "Shear-band width (/profiles/band_width): distance from the inner wall to where "
+            "|gamma| first falls below this fraction of its maximum on the line Profile "
+            "height, both found on the finite-element field (not on the profile points).");
   r.declare("Field interval", "0", P::Integer(0),
             "Steps between VTU/PVTU field outputs (0: none).");
   r.declare("Checkpoint interval", "600", P::Double(0),
@@ -259,6 +267,12 @@ CouetteRun resolve_couette(const std::vector<std::string>& args) {
   p.radial_cells = static_cast<unsigned>(r.get_integer("Mesh/Radial cells"));
   p.axial_cells = static_cast<unsigned>(r.get_integer("Mesh/Axial cells"));
   p.radial_grading = r.get_double("Mesh/Radial grading");
+  p.radial_subdivisions = static_cast<unsigned>(r.get_integer("Mesh/Radial subdivisions"));
+  p.subdivision_radius = code(Quantity::length, "Mesh/Subdivision radius");
+  if (p.subdivision_radius > 0.0 && !(p.subdivision_radius > p.inner_radius))
+    throw InputError("Mesh/Subdivision radius", r.get("Mesh/Subdivision radius"),
+                     "0 (every cell) or a radius > Inner radius = " +
+                         r.get("Geometry/Inner radius"));
   p.global_refinements = static_cast<unsigned>(r.get_integer("Mesh/Global refinements"));
   p.inner_wall_refinements = static_cast<unsigned>(r.get_integer("Mesh/Inner wall refinements"));
   p.degree = static_cast<unsigned>(r.get_integer("Mesh/Degree"));
@@ -431,14 +445,13 @@ public:
       file_->flush();
   }
 
-  void profile(double time, const std::vector<ProfilePoint>& pts) {
+  // One profile and the band width of CouetteCell::shear_band_width (on the FE field).
+  void profile(double time, const std::vector<ProfilePoint>& pts, double band_width) {
     if (!root_)
       return;
     using units::Quantity;
     const double t = out(Quantity::time, time);
-    const double band =
-        out(Quantity::length, shear_band_width(pts, run_.band_threshold, run_.cell.inner_radius,
-                                               run_.cell.outer_radius));
+    const double band = out(Quantity::length, band_width);
     profile_time_.append(&t);
     band_.append(&band);
     std::vector<std::vector<double>> rows(7);
@@ -764,8 +777,10 @@ int couette_main(const std::vector<std::string>& args) {
         due = true;
         ++plan.next_profile;
       }
-      if (due)
-        outputs.profile(s.time, cell.radial_profile(z, run.profile_points));
+      if (due) {
+        const std::vector<ProfilePoint> profile = cell.radial_profile(z, run.profile_points);
+        outputs.profile(s.time, profile, cell.shear_band_width(z, run.band_threshold));
+      }
       if (run.field_interval > 0 && cell.steps_taken() % run.field_interval == 0)
         cell.write_fields(outputs.field_directory(), "fields");
       progress.update(s, run.cell.drive.end_time());

@@ -17,6 +17,7 @@
 #include <cmath>
 #include <fstream>
 #include <future>
+#include <limits>
 #include <sstream>
 
 namespace enduring::validation {
@@ -26,8 +27,9 @@ namespace {
 constexpr double pi = 3.14159265358979323846;
 
 // The cell: a planar annulus (free-slip bottom, free top: z-invariant) of R_i = 20, R_o = 40
-// particle radii, quasi-static, p = 2, graded toward the inner wall and refined at it (the
-// refinement study refines the wall cells: the band forms there); the inner cylinder turns at
+// particle radii, p = 2, 8 coarse radial cells graded toward the inner wall, each split into
+// `subdivisions` equal radial cells (the refinement study: doubling it halves h everywhere,
+// at the band edge too), the wall cells refined twice more; the inner cylinder turns at
 // Omega = 0.05 (wall shear rate ~0.1 for a uniform stress, more where the flow localizes).
 constexpr double omega = 0.05, t_steady = 20.0;
 // The material's mass density in code units (particle mass 1, radius 1): the DEM's volume
@@ -38,13 +40,13 @@ constexpr double omega = 0.05, t_steady = 20.0;
 // fails; inertia keeps each step's Jacobian positive (fem/README.md, "Localization").
 constexpr double density = 0.6 * 3.0 / (4.0 * pi);
 
-std::string cell_prm(int refinements, const std::string& segments, double dt,
+std::string cell_prm(int subdivisions, const std::string& segments, double dt,
                      const std::string& profile_times) {
   std::ostringstream o;
   o << "subsection Geometry\n  set Inner radius = 20\n  set Outer radius = 40\n  set Height = 2\n"
     << "end\nsubsection Mesh\n  set Radial cells = 8\n  set Axial cells = 1\n"
-    << "  set Radial grading = 3\n  set Inner wall refinements = " << refinements
-    << "\n  set Degree = 2\nend\n"
+    << "  set Radial grading = 3\n  set Radial subdivisions = " << subdivisions
+    << "\n  set Inner wall refinements = 2\n  set Degree = 2\nend\n"
     << "subsection Boundary\n  set Bottom = free-slip\nend\n"
     << "subsection Schedule\n  set Segments = " << segments << "\nend\n"
     << "subsection Time\n  set Time step = " << dt << "\n  set Density = " << density << "\nend\n"
@@ -77,7 +79,9 @@ std::vector<double> band_widths(const std::string& file) {
 CaseOutput run_couette_cell(const CaseContext& ctx) {
   CaseOutput o;
   // The law: calibrated as in case 09, with the slow relaxation rate of Eqs. 24-25 from case
-  // 10's kicked stops: c_l = c_p - c_f is what case 10 measures, so c_p = c_l, c_f = 0.
+  // 10's kicked stops: `enduring fit --perturbed` on their ensemble measures c_p from the breaks
+  // by age (Eq. 24) and c_f = c_p - c_l from the branch-mean stress decay (Eq. 28); the mean
+  // c_l over branches is reported for comparison.
   const Preshear pre = shared_preshear(ctx);
   const SlowRuns slow = slow_relaxation_runs(ctx, pre);
   const KickPlan kick = kick_plan(ctx.tier);
@@ -93,9 +97,7 @@ CaseOutput run_couette_cell(const CaseContext& ctx) {
     cl.push_back(relaxation_fits(t, sxz, kick.t_b).c_l);
   }
   const Measurement c_l = replica_mean(cl);
-  std::ostringstream c_p;
-  c_p << c_l.value;
-  const std::string law = calibrated_law(ctx, {"--c-p", c_p.str(), "--c-f", "0"});
+  const std::string law = calibrated_law(ctx, {"--perturbed", slow.kicked.file});
   o.values["c_l_from_case_10"] = c_l;
 
   // Relaxation: steady, stop (0.5), then the perturbed rest, at three refinements.
@@ -107,9 +109,10 @@ CaseOutput run_couette_cell(const CaseContext& ctx) {
       << ", duration=" << t_rest - t_b << ")";
   std::ostringstream profiles;
   profiles << t_steady - dt << ", " << t_steady + t_rest;
-  const std::vector<int> levels = quick ? std::vector<int>{2, 3, 4} : std::vector<int>{3, 4, 5};
+  // Radial subdivisions of the three meshes: h halves from one to the next everywhere.
+  const std::vector<int> levels = quick ? std::vector<int>{2, 4, 8} : std::vector<int>{4, 8, 16};
   auto run_level = [&](int level) {
-    const std::string stem = "relax_r" + std::to_string(level);
+    const std::string stem = "relax_s" + std::to_string(level);
     std::ofstream(ctx.work_dir / (stem + ".prm")) << cell_prm(level, seg.str(), dt, profiles.str());
     const std::string out = (ctx.work_dir / (stem + ".h5")).string();
     std::filesystem::remove(out);
@@ -143,17 +146,28 @@ CaseOutput run_couette_cell(const CaseContext& ctx) {
     osc_file = b.get();
   }
 
-  // Shear band at the end of the steady shear, three refinements of the wall cells; converged
-  // when the change between the two finest meshes is small.
+  // Shear band at the end of the steady shear on the three meshes (h, h/2, h/4 everywhere),
+  // measured on the FE field (CouetteCell::shear_band_width). Richardson's estimate
+  // (criteria.txt): the observed order q = log2(|w_h - w_h/2| / |w_h/2 - w_h/4|), the
+  // extrapolated width w_h/4 + (w_h/4 - w_h/2) / (2^q - 1) and its distance from the finest
+  // width (the finest mesh's discretization error). Converged: the two finest agree within 10%
+  // and q > 0 (the changes shrink). Not finite if a change is exactly zero: then the
+  // difference says nothing about the error.
   std::vector<double> w;
   for (std::size_t i = 0; i < levels.size(); ++i) {
     const double wi = band_widths(files[i]).at(0);
     w.push_back(wi);
-    o.values["band_width_wall_refinements_" + std::to_string(levels[i])] = {wi, 0};
+    o.values["band_width_subdivisions_" + std::to_string(levels[i])] = {wi, 0};
   }
-  o.values["band_width_relative_change_finest"] = {std::abs(w[2] - w[1]) / w[2], 0};
-  o.values["band_width_fine_over_coarse_change"] = {
-      std::abs(w[2] - w[1]) / std::max(std::abs(w[1] - w[0]), 1e-300), 0};
+  const double d_coarse = std::abs(w[1] - w[0]), d_fine = std::abs(w[2] - w[1]);
+  const double order = d_coarse > 0 && d_fine > 0 ? std::log2(d_coarse / d_fine)
+                                                  : std::numeric_limits<double>::quiet_NaN();
+  const double extrapolated = order > 0 ? w[2] + (w[2] - w[1]) / (std::pow(2.0, order) - 1.0)
+                                        : std::numeric_limits<double>::quiet_NaN();
+  o.values["band_width_relative_change_finest"] = {d_fine / w[2], 0};
+  o.values["band_width_observed_order"] = {order, 0};
+  o.values["band_width_extrapolated"] = {extrapolated, std::abs(extrapolated - w[2])};
+  o.values["band_width_finest_relative_error_estimate"] = {std::abs(extrapolated - w[2]) / w[2], 0};
 
   // Torque relaxation on the finest mesh: the wall and reaction torques agree; after the stop,
   // over [t_b, t_rest] after it, ln T against ln(t / t_b) (power law, Eq. 28) and T against
@@ -228,12 +242,14 @@ CaseOutput run_couette_cell(const CaseContext& ctx) {
                                             << osc_file << "\n";
   o.notes.push_back(
       "Planar annulus R_i = 20, R_o = 40, dynamic with the DEM's density 0.6 x 3/(4 pi) = 0.143, "
-      "FE_Q(2), graded toward the inner wall, "
-      "the wall cells refined 2, 3, 4 times (quick); Omega = 0.05 for 20 time units, dt = 0.02, "
-      "stopped, then perturbed rest with the law's slow rates "
-      "(c_p = c_l of case 10, c_f = 0). Band width: where |shear rate| first falls below 0.1 of "
-      "its "
-      "maximum on the profile at the end of the steady shear. Loops: T = 1 on the middle mesh.");
+      "FE_Q(2), 8 coarse radial cells graded toward the inner wall, each split into 2, 4, 8 "
+      "(quick; paper 4, 8, 16) equal radial cells (h halves everywhere, at the band edge too), "
+      "the wall cells refined twice more; Omega = 0.05 for 20 time units, dt = 0.02, stopped, "
+      "then perturbed rest with the law's slow rates (c_p, c_f measured on case 10's kicked "
+      "branches, enduring fit --perturbed). Band "
+      "width: where |shear rate| first falls below 0.1 of its maximum, both found on the FE "
+      "field at the end of the steady shear; Richardson's observed order and extrapolation from "
+      "the three meshes. Loops: T = 1 on the middle mesh.");
   return o;
 }
 

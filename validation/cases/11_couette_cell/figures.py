@@ -30,12 +30,18 @@ axes[1].set_ylabel("torque")
 fig.tight_layout()
 fig.savefig(os.path.join(work, "torque_relaxation.png"), dpi=110)
 
-# Shear-rate profiles at the end of the steady shear, three refinements.
+# Shear-rate profiles at the end of the steady shear on the three meshes (radial subdivisions
+# s: h halves from one to the next), the band edge of each marked.
 fig, ax = plt.subplots(figsize=(6.4, 4))
 for i, path in enumerate(files[:3]):
-    g = h5py.File(path, "r")["profiles"]
-    ax.plot(g["r"][()], np.abs(g["shear_rate"][0]), label="wall refinements %d (band %.2f)"
-            % (i + 2, g["band_width"][0]))
+    h = h5py.File(path, "r")
+    g = h["profiles"]
+    s = os.path.basename(path).split("_s")[-1].split(".")[0]
+    band = g["band_width"][0]
+    line, = ax.plot(g["r"][()], np.abs(g["shear_rate"][0]),
+                    label="subdivisions %s, %d dofs (band %.4f)" % (s, h["mesh"].attrs["dofs"], band))
+    ax.axvline(g["r"][0] - 0.5 * (g["r"][1] - g["r"][0]) + band, color=line.get_color(), lw=0.6,
+               ls=":")
 ax.set_yscale("log")
 ax.set_xlabel("r")
 ax.set_ylabel("|shear rate|")
