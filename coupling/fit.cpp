@@ -600,7 +600,6 @@ std::vector<std::pair<double, double>> lock_in_cycles(const std::vector<double>&
 
 // ------------------------------------------------------------------------ reading
 
-namespace {
 /// A run file opened for reading; one clear line when it is not an HDF5 file.
 h5::File open_run_file(const std::string& path) {
   h5::quiet_errors();
@@ -610,7 +609,6 @@ h5::File open_run_file(const std::string& path) {
     throw InputError(path + ": cannot open it as an HDF5 run file");
   }
 }
-} // namespace
 
 OscillationRun read_oscillation_run(const std::string& path, double reference_rate) {
   h5::File file = open_run_file(path);

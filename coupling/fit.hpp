@@ -22,6 +22,7 @@
 #pragma once
 
 #include "common/age_partition.hpp"
+#include "common/hdf5.hpp"
 #include "coupling/law.hpp"
 
 #include <Eigen/Dense>
@@ -95,6 +96,10 @@ OscillationRun forward_oscillation(const Parameters& p, double reference_rate, d
 std::vector<std::pair<double, double>> lock_in_cycles(const std::vector<double>& time,
                                                       const std::vector<double>& sxz, double t0,
                                                       double period, double g0, int cycles);
+
+/// A run file opened for reading; throws InputError (one clear line) when it is not an HDF5
+/// file (`enduring fit` and coupling/perturbed.hpp read their run files through it).
+h5::File open_run_file(const std::string& path);
 
 struct CalibrationOptions {
   static constexpr double nan = std::numeric_limits<double>::quiet_NaN();

@@ -4,6 +4,7 @@
 #include "common/hdf5.hpp"
 #include "common/schedule.hpp"
 #include "common/stress.hpp"
+#include "coupling/fit.hpp"
 
 #include <Eigen/Dense>
 
@@ -136,14 +137,7 @@ HazardFit fit_hazard(const std::vector<double>& edges, const std::vector<double>
 }
 
 PerturbedRest read_perturbed_rest(const std::string& path, double a_min) {
-  h5::quiet_errors();
-  h5::File file = [&] {
-    try {
-      return h5::File::open_read(path);
-    } catch (const h5::Error&) {
-      throw InputError(path + ": cannot open it as an HDF5 run file");
-    }
-  }();
+  h5::File file = open_run_file(path);
   std::string missing;
   for (const char* d :
        {"age_statistics/spectrum/breaks", "age_statistics/spectrum/exposure",
