@@ -610,18 +610,23 @@ h5::File open_run_file(const std::string& path) {
   }
 }
 
-OscillationRun read_oscillation_run(const std::string& path, double reference_rate) {
-  h5::File file = open_run_file(path);
+void require_run_data(const h5::File& file, const std::string& path,
+                      std::initializer_list<const char*> datasets, const std::string& needs) {
   std::string missing;
-  for (const char* d : {"stress/time", "stress/contact", "stress/kinetic"})
+  for (const char* d : datasets)
     if (!file.has(d))
       missing += (missing.empty() ? "/" : ", /") + std::string(d);
   if (!(file.has("constants") && file.open_group("constants").has_attr("schedule")))
     missing += (missing.empty() ? "" : ", ") + std::string("/constants@schedule");
   if (!missing.empty())
-    throw InputError(path + ": missing " + missing +
-                     " (enduring fit --oscillation needs the stress series of an `enduring dem` "
-                     "run with an oscillate segment)");
+    throw InputError(path + ": missing " + missing + " (" + needs + ")");
+}
+
+OscillationRun read_oscillation_run(const std::string& path, double reference_rate) {
+  h5::File file = open_run_file(path);
+  require_run_data(file, path, {"stress/time", "stress/contact", "stress/kinetic"},
+                   "enduring fit --oscillation needs the stress series of an `enduring dem` run "
+                   "with an oscillate segment");
   const Schedule sched = Schedule::parse(file.open_group("constants").attr_string("schedule"));
   std::size_t seg = sched.segments().size();
   for (std::size_t i = 0; i < sched.segments().size(); ++i)

@@ -28,6 +28,7 @@
 #include <Eigen/Dense>
 
 #include <complex>
+#include <initializer_list>
 #include <limits>
 #include <string>
 #include <vector>
@@ -100,6 +101,10 @@ std::vector<std::pair<double, double>> lock_in_cycles(const std::vector<double>&
 /// A run file opened for reading; throws InputError (one clear line) when it is not an HDF5
 /// file (`enduring fit` and coupling/perturbed.hpp read their run files through it).
 h5::File open_run_file(const std::string& path);
+/// Throws InputError naming every one of `datasets` (paths without the leading '/') and
+/// /constants@schedule that the run file at path lacks, followed by `needs` in parentheses.
+void require_run_data(const h5::File& file, const std::string& path,
+                      std::initializer_list<const char*> datasets, const std::string& needs);
 
 struct CalibrationOptions {
   static constexpr double nan = std::numeric_limits<double>::quiet_NaN();

@@ -138,18 +138,12 @@ HazardFit fit_hazard(const std::vector<double>& edges, const std::vector<double>
 
 PerturbedRest read_perturbed_rest(const std::string& path, double a_min) {
   h5::File file = open_run_file(path);
-  std::string missing;
-  for (const char* d :
-       {"age_statistics/spectrum/breaks", "age_statistics/spectrum/exposure",
-        "age_statistics/age_partition/edges", "stress/time", "stress/contact", "stress/kinetic"})
-    if (!file.has(d))
-      missing += (missing.empty() ? "/" : ", /") + std::string(d);
-  if (!(file.has("constants") && file.open_group("constants").has_attr("schedule")))
-    missing += (missing.empty() ? "" : ", ") + std::string("/constants@schedule");
-  if (!missing.empty())
-    throw InputError(path + ": missing " + missing +
-                     " (enduring fit --perturbed needs an `enduring dem` run that stops and then "
-                     "kicks, with Age statistics/Enabled = true over the kicks)");
+  require_run_data(file, path,
+                   {"age_statistics/spectrum/breaks", "age_statistics/spectrum/exposure",
+                    "age_statistics/age_partition/edges", "stress/time", "stress/contact",
+                    "stress/kinetic"},
+                   "enduring fit --perturbed needs an `enduring dem` run that stops and then "
+                   "kicks, with Age statistics/Enabled = true over the kicks");
   const Schedule sched = Schedule::parse(file.open_group("constants").attr_string("schedule"));
   std::size_t seg = sched.segments().size();
   for (std::size_t i = 1; i < sched.segments().size(); ++i)
