@@ -95,6 +95,7 @@ struct SteadyInputs {
 struct SteadyBasis {
   std::vector<double> n, mean_age;
   Eigen::MatrixXd scale, pressure, onset; ///< pressure: the response to unit q_k
+  Eigen::VectorXd viscous; ///< the contacts' viscous stress n_k E_k : D per unit eta (3.3a)
 };
 
 // Derivation (docs/theory.md "Calibration"): a contact born at age 0 carries, in its cohort's
@@ -133,6 +134,7 @@ struct BinPiece {
   Vec6 own = Vec6::Zero();     ///< loading inside the bin, total over the bin
   Vec6 carried = Vec6::Zero(); ///< loading inside the bin, still carried at its end
   double iso_own = 0.0, iso_carried = 0.0; ///< the same for a unit isotropic loading rate
+  Vec6 visc = Vec6::Zero(); ///< int over the bin of p(a) M(a) E_k M(a)^T vec(D) da per unit p0
 };
 
 BinPiece bin_piece(const SteadyInputs& in, const Eigenbasis& e, std::size_t k) {
@@ -166,6 +168,20 @@ BinPiece bin_piece(const SteadyInputs& in, const Eigenbasis& e, std::size_t k) {
     own(i) = std::exp(e.lam(i) * lo) * sum;
   }
   b.own = (e.U * own).real();
+  // The viscous stress (unit eta): the spatial E_k(a) = M(a) E_k M(a)^T with M(a)^T = M(-a), so
+  // mode (i, j) carries e^{(lambda_i - lambda_j) a} and integrates with E1 (docs/theory.md 3.3a).
+  {
+    Vec6c v;
+    for (int i = 0; i < 6; ++i) {
+      cd sum = 0.0;
+      for (int j = 0; j < 6; ++j) {
+        const cd d = e.lam(i) - e.lam(j);
+        sum += H(i, j) * e.dp(j) * std::exp(d * lo) * E1(d - rg, h);
+      }
+      v(i) = sum;
+    }
+    b.visc = (e.U * v).real();
+  }
   if (k + 1 < K) {
     for (int j = 0; j < 6; ++j)
       y_end(j) = c(j) * decayed(rs, rg + e.lam(j), h);
@@ -196,6 +212,9 @@ SteadyBasis assemble(const SteadyInputs& in, const std::vector<BinPiece>& pieces
     return out;
   out.scale = Eigen::MatrixXd::Zero(6 * long(K), long(K));
   out.pressure = Eigen::MatrixXd::Zero(6 * long(K), long(K));
+  out.viscous = Eigen::VectorXd::Zero(6 * long(K));
+  for (std::size_t k = 0; k < K; ++k)
+    out.viscous.segment<6>(6 * long(k)) = p0[k] * pieces[k].visc;
   Vec6 iso = Vec6::Zero(); // the loading -gamma_dot_eq I per unit q
   iso.head<3>().setConstant(-in.gd);
   for (std::size_t m = 0; m < K; ++m) {
@@ -269,7 +288,8 @@ SteadySpectrum spectrum_of(const Parameters& p, double rate, const std::vector<M
     g(long(k)) = p.stiffness_scale[k];
     q(long(k)) = p.pressure_rate_of(k);
   }
-  const Eigen::VectorXd v = b.scale * g + b.pressure * q + b.onset * mandel::vec(p.onset_stress);
+  const Eigen::VectorXd v = b.scale * g + b.pressure * q + b.onset * mandel::vec(p.onset_stress) +
+                            p.viscosity * b.viscous;
   SteadySpectrum s;
   s.n = b.n;
   s.mean_age = b.mean_age;
@@ -364,6 +384,21 @@ Eigen::VectorXcd modulus_basis(const Parameters& q, const std::vector<Mat6>& G, 
   return out;
 }
 
+/// Per unit contact viscosity eta: its contribution to G*, i w eta_eff with eta_eff = sum_m
+/// n_m kappa_m (kappa_m of the bin's unit map turned by the cohort rotation at its mean age, as
+/// the stiffness; docs/theory.md 10.6): the dashpots follow the strain rate instantly.
+cd viscous_modulus_basis(const Parameters& q, const std::vector<Mat6>& G, double rate,
+                         double period) {
+  const SteadyBasis b = steady_basis(inputs_of(q, rate, nullptr));
+  const double w = 2.0 * 3.14159265358979323846 / period;
+  double eta = 0.0;
+  for (std::size_t m = 0; m < q.bins(); ++m) {
+    const Mat6 M = mandel::rotation(cohort_rotation(q.objective_rate, rate, b.mean_age[m]));
+    eta += b.n[m] * 0.5 * (M * G[m] * M.transpose())(4, 4);
+  }
+  return cd(0.0, w * eta);
+}
+
 // ------------------------------------------------------------------ statistics
 
 /// The normal quantile at probability q in (0, 1) (Newton on erf).
@@ -446,6 +481,55 @@ Mat3 SteadySpectrum::total() const {
 SteadySpectrum steady_spectrum(const Parameters& p, double shear_rate) {
   p.validate();
   return spectrum_of(p, shear_rate, unit_stiffness_of(p));
+}
+
+std::vector<double> log_rates(double lo, double hi, int per_decade) {
+  if (!(lo > 0.0 && hi > lo && per_decade > 0))
+    throw std::invalid_argument("log_rates: 0 < lo < hi and per_decade > 0");
+  const int n = std::max(1, int(std::ceil(per_decade * std::log10(hi / lo) - 1e-9)));
+  std::vector<double> r;
+  for (int i = 0; i <= n; ++i)
+    r.push_back(lo * std::pow(hi / lo, double(i) / n));
+  r.back() = hi;
+  return r;
+}
+
+FlowCurve flow_curve(const Parameters& p, const std::vector<double>& rates) {
+  p.validate();
+  const std::vector<Mat6> G = unit_stiffness_of(p);
+  FlowCurve f;
+  f.rate = rates;
+  for (double r : rates) {
+    const Mat3 t = spectrum_of(p, r, G).total();
+    f.shear.push_back(0.5 * (t(0, 2) + t(2, 0)));
+    f.pressure.push_back(-t.trace() / 3.0);
+  }
+  f.min_shear_slope = f.min_pressure_slope = inf;
+  for (std::size_t i = 0; i + 1 < rates.size(); ++i) {
+    const double h = rates[i + 1] - rates[i];
+    const double ss = (f.shear[i + 1] - f.shear[i]) / h,
+                 sp = (f.pressure[i + 1] - f.pressure[i]) / h;
+    if (ss < f.min_shear_slope) {
+      f.min_shear_slope = ss;
+      f.min_shear_slope_rate = rates[i];
+    }
+    if (sp < f.min_pressure_slope) {
+      f.min_pressure_slope = sp;
+      f.min_pressure_slope_rate = rates[i];
+    }
+  }
+  auto drop = [&](const std::vector<double>& v, double& d, double& from, double& to) {
+    for (std::size_t i = 0; i < v.size(); ++i)
+      for (std::size_t j = i + 1; j < v.size(); ++j)
+        if (v[i] != 0.0 && (v[i] - v[j]) / std::abs(v[i]) > d) {
+          d = (v[i] - v[j]) / std::abs(v[i]);
+          from = rates[i];
+          to = rates[j];
+        }
+  };
+  drop(f.shear, f.shear_drop, f.shear_drop_from, f.shear_drop_to);
+  drop(f.pressure, f.pressure_drop, f.pressure_drop_from, f.pressure_drop_to);
+  return f;
 }
 
 Eigen::VectorXd nnls(const Eigen::MatrixXd& A, const Eigen::VectorXd& b) {
@@ -554,6 +638,8 @@ std::complex<double> complex_modulus(const Parameters& p, double reference_rate,
   cd g = 0.0;
   for (std::size_t k = 0; k < p.bins(); ++k)
     g += p.stiffness_scale[k] * basis(long(k));
+  if (p.viscosity > 0.0)
+    g += p.viscosity * viscous_modulus_basis(p, unit_stiffness_of(p), reference_rate, period);
   return g;
 }
 
@@ -821,6 +907,7 @@ Parameters Calibration::parameters_of(const Eigen::VectorXd& th) const {
   p.onset_stress.setZero();
   for (std::size_t r = 0; r < onset_rays.size(); ++r)
     p.onset_stress -= th(long(lin + 2 * K + r)) * onset_rays[r];
+  p.viscosity = th(long(lin + 2 * K + onset_rays.size()));
   return p;
 }
 
@@ -885,7 +972,8 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
                          part.to_string());
   // theta = [stage 1: n1 | unloading rates u_k, 1/c_S: nq | g_k, t_r: nlin].
   const std::size_t ns = K - long_bins, n1 = 2 * ns + 3, nray = 5, nq = ns + 1;
-  const std::size_t lin = n1 + nq, nlin = 2 * K + nray, n = lin + nlin, n2 = nq + nlin;
+  const std::size_t lin = n1 + nq, nlin = 2 * K + nray + 1, n = lin + nlin, n2 = nq + nlin;
+  const long visc_col = long(2 * K + nray); // the contact viscosity's column (3.3a)
   const std::size_t J = runs.size();
   const double z = normal_quantile(0.5 + 0.5 * o.confidence);
 
@@ -917,6 +1005,7 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     c.names.push_back("collisional pressure rate " + std::to_string(k));
   for (std::size_t r = 0; r < nray; ++r)
     c.names.push_back("onset ray " + std::to_string(r));
+  c.names.push_back("contact viscosity");
   Eigen::VectorXd theta = Eigen::VectorXd::Zero(long(n));
   Eigen::MatrixXd C1 = Eigen::MatrixXd::Zero(long(n1), long(n1));
   c.at_bound.assign(n, false);
@@ -1110,6 +1199,11 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   p.stiffness_scale.assign(K, 1.0);
   p.objective_rate = o.objective_rate;
   p.shear_rate_min = o.shear_rate_min;
+  // Below the slowest run the fitted power law is not extrapolated: a constant formation per
+  // unit strain (docs/theory.md 3.4). Every calibrated rate has gamma_dot_eq >= it, so the fit
+  // itself does not see it.
+  if (o.quasistatic_formation)
+    p.formation_quasistatic_rate = *std::min_element(c.shear_rates.begin(), c.shear_rates.end());
   p.c_p = o.c_p;
   p.c_f = o.c_f;
   p.tension_clamp = true;
@@ -1207,6 +1301,10 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
       if (per == 2) {
         A.row(r + 1).setZero();
         A.block(r + 1, 0, 1, long(K)) = g.imag().transpose() / x.loss_error;
+        if (o.fit_viscosity) // the dashpots add i w eta_eff: to G'' only
+          A(r + 1, visc_col) =
+              viscous_modulus_basis(q, c.unit_stiffness, x.reference_rate, x.period).imag() /
+              x.loss_error;
         b(r + 1) = x.loss / x.loss_error;
       }
     }
@@ -1226,6 +1324,7 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
       A.block(i, long(K), 1, long(K)) = o.fit_pressure ? Eigen::MatrixXd(f * B.pressure.row(mr))
                                                        : Eigen::MatrixXd::Zero(1, long(K));
       A.block(i, long(2 * K), 1, long(nray)) = f * B.onset.row(mr) * ray_vecs;
+      A(i, visc_col) = o.fit_viscosity ? f * B.viscous(mr) : 0.0;
       b(i) = row.value / row.sigma;
     }
   };
@@ -1265,6 +1364,9 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     Eigen::VectorXd b, x, r;
     double chi2 = 0.0;
   };
+  double max_rate = 0.0;
+  for (const auto& r : runs)
+    max_rate = std::max(max_rate, r.shear_rate);
   auto project = [&](const Eigen::VectorXd& th) {
     Projection P;
     design(th, P.A, P.b);
@@ -1498,6 +1600,7 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     c.stiffness_scale_error.push_back(se(lin + k));
   for (std::size_t k = 0; k < K; ++k)
     c.pressure_rate_error.push_back(se(lin + K + k));
+  c.viscosity_error = se(lin + std::size_t(visc_col));
   {
     const double x = theta(long(2 * ns)), sx = se(2 * ns);
     c.c_s_error = sx / (x * x);
@@ -1571,7 +1674,7 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     auto g = [&](const Eigen::VectorXd& th) {
       Parameters q = c.parameters_of(th);
       const Eigen::VectorXcd b = modulus_basis(q, c.unit_stiffness, x.reference_rate, x.period);
-      cd sum = 0.0;
+      cd sum = q.viscosity * viscous_modulus_basis(q, c.unit_stiffness, x.reference_rate, x.period);
       for (std::size_t k = 0; k < K; ++k)
         sum += q.stiffness_scale[k] * b(long(k));
       return sum;
@@ -1624,6 +1727,22 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
                         show(runs[j].c_s_tail_lo, 4) + ", " + show(runs[j].c_s_tail_hi, 4) +
                         "] (fitted from the breakage rates: " + show(p.c_s, 4) + ")");
 
+  // The fitted law's steady flow curve (a check, docs/theory.md 10.7): a law whose stress falls
+  // with the rate is rate-weakening where the Couette cell shears slowly.
+  c.flow = flow_curve(p, log_rates(std::max(o.flow_curve_from, o.shear_rate_min),
+                                   o.flow_curve_factor * max_rate, o.flow_curve_per_decade));
+  // A fall below 1e-6 of the stress is the closed form's round-off at the lowest rates.
+  if (c.flow.shear_drop > 1e-6)
+    c.notes.push_back("the steady sigma_xz falls with the rate by " +
+                      show(100.0 * c.flow.shear_drop, 3) +
+                      "% from gamma_dot = " + show(c.flow.shear_drop_from, 3) + " to " +
+                      show(c.flow.shear_drop_to, 3) + ": rate weakening (docs/theory.md 10.7)");
+  if (c.flow.pressure_drop > 1e-6)
+    c.notes.push_back("the steady pressure falls with the rate by " +
+                      show(100.0 * c.flow.pressure_drop, 3) +
+                      "% from gamma_dot = " + show(c.flow.pressure_drop_from, 3) + " to " +
+                      show(c.flow.pressure_drop_to, 3) + " (docs/theory.md 10.7)");
+
   std::ostringstream rep;
   rep << "enduring fit: " << J << " run file(s) at gamma_dot =";
   for (double g : c.shear_rates)
@@ -1656,6 +1775,18 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
       << show(c.formation_coefficient_error, 3) << ") gamma_dot_eq^"
       << show(p.formation_exponent, 4) << " (+- " << show(c.formation_exponent_error, 3)
       << ") contacts/volume/time\n";
+  {
+    const FlowCurve& f = c.flow;
+    rep << "  steady flow curve on [" << show(f.rate.front(), 3) << ", " << show(f.rate.back(), 3)
+        << "] (" << f.rate.size() << " rates): sigma_xz " << show(f.shear.front(), 4) << " to "
+        << show(f.shear.back(), 4) << ", largest fall " << show(100.0 * f.shear_drop, 3)
+        << "%; pressure " << show(f.pressure.front(), 4) << " to " << show(f.pressure.back(), 4)
+        << ", largest fall " << show(100.0 * f.pressure_drop, 3) << "%\n";
+  }
+  rep << "  contact viscosity eta = " << show(p.viscosity, 5) << " +- "
+      << show(c.viscosity_error, 3)
+      << (o.fit_viscosity ? " (Kelvin-Voigt dashpots, fitted)" : " (not fitted: --viscosity none)")
+      << "\n";
   rep << "  onset stress per contact per unit gamma_dot_eq (xx yy zz yz xz xy):";
   for (int cc = 0; cc < 6; ++cc)
     rep << " " << show(p.onset_stress(comp_i[cc], comp_j[cc]), 4) << "+-"
@@ -1883,6 +2014,7 @@ std::string calibrated_prm(const Calibration& c) {
     if (!limited.empty())
       after("Stiffness scales", "noise-limited bins: " + limited);
   }
+  after("Contact viscosity", "standard error " + show(c.viscosity_error, 3));
   after("Rate coefficient", "standard error " + show(c.formation_coefficient_error, 3));
   after("Rate exponent", "standard error " + show(c.formation_exponent_error, 3));
   std::vector<double> onset_err;

@@ -134,7 +134,38 @@ struct CalibrationOptions {
   std::vector<OscillationRun> oscillations;
   /// Fit G'' of the oscillations too (false: G' only, G'' is reported as a check).
   bool fit_loss_modulus = false;
+  /// Fit the contact viscosity eta (Kelvin-Voigt dashpots, docs/theory.md 3.3a) with the
+  /// stiffness scales: one more NNLS column (the steady viscous stress of every bin, and i w
+  /// eta_eff in G'' when G'' is fitted). false: eta = 0.
+  bool fit_viscosity = false;
+  /// Formation in the quasi-static limit below the slowest calibrated rate (law.prm
+  /// `Formation/Quasi-static rate` = that rate, docs/theory.md 3.4): nu per unit strain constant
+  /// there instead of the fitted power law, whose beta < 1 makes the long-age population
+  /// nu c_s / gamma_dot_eq and the steady stress grow without bound as gamma_dot -> 0 (10.7).
+  bool quasistatic_formation = true;
+  /// The rates of the fitted law's steady flow curve in the report (docs/theory.md 10.7):
+  /// [max(flow_curve_from, gamma_dot_min), flow_curve_factor x the largest calibrated rate],
+  /// flow_curve_per_decade log-spaced rates. A diagnostic: nothing is constrained by it.
+  double flow_curve_from = 1e-4, flow_curve_factor = 2.0;
+  int flow_curve_per_decade = 8;
 };
+
+/// The steady flow curve of a law at a set of rates: sigma_xz and pressure (closed form).
+struct FlowCurve {
+  std::vector<double> rate, shear, pressure;
+  /// min over consecutive rates of the slopes d sigma_xz / d gamma_dot, dp / d gamma_dot
+  /// (finite differences) and where they occur.
+  double min_shear_slope = 0.0, min_pressure_slope = 0.0;
+  double min_shear_slope_rate = 0.0, min_pressure_slope_rate = 0.0;
+  /// The largest fall as the rate rises: max over rates i < j of (s_i - s_j) / |s_i| (0 for a
+  /// curve that never falls), and the rates i, j where it occurs.
+  double shear_drop = 0.0, pressure_drop = 0.0;
+  double shear_drop_from = 0.0, shear_drop_to = 0.0, pressure_drop_from = 0.0,
+         pressure_drop_to = 0.0;
+};
+FlowCurve flow_curve(const Parameters& p, const std::vector<double>& rates);
+/// log-spaced rates from lo to hi, per_decade per decade, both ends included.
+std::vector<double> log_rates(double lo, double hi, int per_decade);
 
 /// Goodness of fit of one measured quantity.
 struct Residual {
@@ -166,6 +197,7 @@ struct Calibration {
   /// stress_rate_error: of the law's total short stress rates b_k + u_k.
   std::vector<double> population_rate_error, stress_rate_error, stiffness_scale_error;
   std::vector<double> pressure_rate_error;                        ///< q_k
+  double viscosity_error = 0.0;                                   ///< eta
   std::vector<double> break_stress_rate, break_stress_rate_error; ///< b_k (measured)
   std::vector<double> unloading_rate, unloading_rate_error;       ///< u_k (fitted)
   double c_s_error = 0.0, c_s_lo = 0.0, c_s_hi = 0.0; ///< interval from the one of 1/c_s
@@ -184,6 +216,10 @@ struct Calibration {
   std::vector<OscillationRun> oscillations;        ///< the oscillation data fitted (if any)
   std::vector<std::complex<double>> modulus;       ///< the law's G' + i G'' at their periods
   std::vector<std::complex<double>> modulus_error; ///< standard errors (real, imaginary)
+
+  /// The fitted law's steady flow curve on CalibrationOptions' flow-curve rates (a check: it
+  /// falls with the rate somewhere when min_shear_slope < 0, docs/theory.md 10.7).
+  FlowCurve flow;
 
   /// The law's parameters for a parameter vector (the structure of this calibration; not
   /// validated, so that finite-difference neighbours of theta can be evaluated).

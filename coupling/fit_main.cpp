@@ -11,7 +11,10 @@
 // amplitude), --oscillation-loss check|fit (G'' a check, the default, or fitted too),
 // --perturbed RUN.h5 (a run that stops and kicks, with age statistics over the kicks: c_p from
 // its breakage rates, Eq. 24, and c_f = c_p - c_l from its stress decay, Eq. 28; docs/theory.md
-// 10.8), --perturbed-min-age A (the youngest age of the hazard fit, default 1), --quiet.
+// 10.8), --perturbed-min-age A (the youngest age of the hazard fit, default 1), --viscosity
+// fit|none (the contact dashpots' viscosity, 3.3a; default fit, with G'' fitted too unless
+// --oscillation-loss check is given), --quasi-static-formation on|off (default on: below the
+// slowest run a constant formation per unit strain, docs/theory.md 3.4), --quiet.
 #include "common/error.hpp"
 #include "common/hdf5.hpp"
 #include "coupling/fit.hpp"
@@ -47,6 +50,8 @@ int fit_main(const std::vector<std::string>& args) {
     bool c_p_given = false, c_f_given = false;
     std::string output;
     CalibrationOptions o;
+    o.fit_viscosity = true; // the contact dashpots (theory.md 3.3a) unless --viscosity none
+    bool loss_given = false;
     bool quiet = false;
     for (std::size_t i = 0; i < args.size(); ++i) {
       const std::string& a = args[i];
@@ -112,10 +117,21 @@ int fit_main(const std::vector<std::string>& args) {
         if (v != "fit" && v != "check")
           throw InputError(a, v, "fit or check");
         o.fit_loss_modulus = v == "fit";
+        loss_given = true;
       } else if (a == "--oscillation-rate") {
         oscillation_rate = number(a, value());
         if (!(oscillation_rate > 0.0))
           throw InputError(a, args[i], "a shear rate > 0");
+      } else if (a == "--viscosity") {
+        const std::string v = value();
+        if (v != "fit" && v != "none")
+          throw InputError(a, v, "fit or none");
+        o.fit_viscosity = v == "fit";
+      } else if (a == "--quasi-static-formation") {
+        const std::string v = value();
+        if (v != "on" && v != "off")
+          throw InputError(a, v, "on or off");
+        o.quasistatic_formation = v == "on";
       } else if (a == "--quiet")
         quiet = true;
       else if (!a.empty() && a[0] == '-')
@@ -123,6 +139,10 @@ int fit_main(const std::vector<std::string>& args) {
       else
         files.push_back(a);
     }
+    // With the contact viscosity fitted, G'' is a datum by default: at high frequency it is the
+    // dashpots' i w eta_eff (docs/theory.md 10.6).
+    if (!loss_given)
+      o.fit_loss_modulus = o.fit_viscosity;
     if (files.empty() || output.empty())
       throw InputError("usage: enduring fit RUN.h5 [RUN.h5 ...] -o LAW.prm [options]");
     if (!perturbed.empty() && (c_p_given || c_f_given))

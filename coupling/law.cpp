@@ -138,7 +138,18 @@ Mat6 Fabric::nnnn_mandel() const {
 // -------------------------------------------------------------------------------- Parameters
 
 double Parameters::formation_rate(double gd) const {
+  const double q = formation_quasistatic_rate;
+  if (gd < q) // the quasi-static limit: a constant rate per unit strain (3.4)
+    return formation_rest + formation_coefficient * std::pow(q, formation_exponent) * (gd / q);
   return formation_rest + formation_coefficient * std::pow(gd, formation_exponent);
+}
+
+double Parameters::formation_rate_derivative(double gd) const {
+  const double q = formation_quasistatic_rate;
+  if (gd < q)
+    return formation_coefficient * std::pow(q, formation_exponent - 1.0);
+  return formation_coefficient * formation_exponent *
+         (gd > 0.0 ? std::pow(gd, formation_exponent - 1.0) : 0.0);
 }
 
 void Parameters::validate() const {
@@ -172,6 +183,8 @@ void Parameters::validate() const {
           "empty (none) or one finite rate >= 0 per bin (" + std::to_string(K) + " bins)");
   require(std::isfinite(tangential_ratio) && tangential_ratio >= 0.0,
           "Loading/Tangential stiffness ratio", show(tangential_ratio), "a finite number >= 0");
+  require(std::isfinite(viscosity) && viscosity >= 0.0, "Loading/Contact viscosity",
+          show(viscosity), "a finite number >= 0 (0: no contact dashpots)");
   if (stiffness == StiffnessModel::fabric) {
     require(fabric.size() == K, "Loading/Fabric nn", std::to_string(fabric.size()) + " bins",
             "one fabric per bin (" + std::to_string(K) + " bins)");
@@ -193,6 +206,9 @@ void Parameters::validate() const {
           "Formation/Rate coefficient", show(formation_coefficient), "a finite number >= 0");
   require(std::isfinite(formation_exponent) && formation_exponent > 0.0, "Formation/Rate exponent",
           show(formation_exponent), "a finite number > 0");
+  require(std::isfinite(formation_quasistatic_rate) && formation_quasistatic_rate >= 0.0,
+          "Formation/Quasi-static rate", show(formation_quasistatic_rate),
+          "a finite shear rate >= 0 (0: the power law at every rate)");
   const Mat3& s = onset_stress;
   require(s.allFinite() && (s - s.transpose()).norm() <= 1e-14 * (1.0 + s.norm()) &&
               max_eigenvalue(s) <= 1e-12 * s.norm(),
@@ -230,11 +246,12 @@ bool Parameters::operator==(const Parameters& o) const {
          c_S == o.c_S && shear_rate_min == o.shear_rate_min && c_p == o.c_p && c_f == o.c_f &&
          stiffness == o.stiffness && stiffness_scale == o.stiffness_scale &&
          tangential_ratio == o.tangential_ratio && pressure_rate == o.pressure_rate &&
-         fabric == o.fabric && formation_rest == o.formation_rest &&
+         viscosity == o.viscosity && fabric == o.fabric && formation_rest == o.formation_rest &&
          formation_coefficient == o.formation_coefficient &&
-         formation_exponent == o.formation_exponent && onset_stress == o.onset_stress &&
-         objective_rate == o.objective_rate && tension_clamp == o.tension_clamp &&
-         max_cohorts == o.max_cohorts;
+         formation_exponent == o.formation_exponent &&
+         formation_quasistatic_rate == o.formation_quasistatic_rate &&
+         onset_stress == o.onset_stress && objective_rate == o.objective_rate &&
+         tension_clamp == o.tension_clamp && max_cohorts == o.max_cohorts;
 }
 
 // ------------------------------------------------------------------------------ kinematics
@@ -380,10 +397,13 @@ Law::Law(Parameters p) : p_(std::move(p)) {
     pressure_.push_back(p_.pressure_rate_of(k));
     any_pressure_ = any_pressure_ || pressure_.back() > 0.0;
   }
+  viscous_.resize(p_.bins());
+  any_viscosity_ = p_.viscosity > 0.0;
   for (std::size_t k = 0; k < p_.bins(); ++k) {
     const double g = p_.stiffness_scale[k];
+    Mat6 unit;
     if (p_.stiffness == StiffnessModel::isotropic) {
-      stiffness_[k] = 2.0 * g * Mat6::Identity();
+      unit = 2.0 * Mat6::Identity();
     } else {
       // Affine estimate for normal (k_n) and tangential (k_t = alpha k_n) springs:
       // d<f r>/dt = g [ N4:D + alpha ( sym(D A) - N4:D ) ] (docs/theory.md, "Loading").
@@ -391,8 +411,11 @@ Law::Law(Parameters p) : p_(std::move(p)) {
       const Mat6 sym_DA =
           mandel::matrix_of([&](const Mat3& x) { return Mat3(0.5 * (x * A + A * x)); });
       const Mat6 N4 = p_.fabric[k].nnnn_mandel();
-      stiffness_[k] = g * (N4 + p_.tangential_ratio * (sym_DA - N4));
+      unit = N4 + p_.tangential_ratio * (sym_DA - N4);
     }
+    stiffness_[k] = g * unit;
+    // The dashpots of a contact act on the same relative velocity as its springs (3.3a).
+    viscous_[k] = p_.viscosity * unit;
   }
 }
 
@@ -548,6 +571,22 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
   // of two per cohort.
   const Mat3 D1 = Q1.transpose() * D * Q1, QQ = Q2 * Q1;
   Mat6 dP, scratch;
+  // The viscous stress of this step (not history): per cohort n eta R_{n+1} (E_k : R_mid^T D
+  // R_mid) R_{n+1}^T — the stretching seen in the mid-step frame, like the springs' loading, so
+  // that a superposed rotation turns it exactly — and its tangent n eta M(R_{n+1}) E_k
+  // M(R_mid)^T + (dn/dgd) vec(...) (x) dgd/dD.
+  s.viscous.setZero();
+  auto add_viscous = [&](const Cohort& c, const Mat6& E, double dn_dgd, const Mat3& R_mid,
+                         const Vec6& stretching) {
+    const Vec6 local = E * stretching;
+    s.viscous += c.n * (c.R * mandel::mat(local) * c.R.transpose());
+    if (tangent) {
+      const Mat6 M = mandel::rotation(c.R);
+      *tangent += c.n * M * E * mandel::rotation(R_mid).transpose();
+      if (dn_dgd != 0.0)
+        *tangent += (dn_dgd * M * local) * dgd_dD.transpose();
+    }
+  };
   for (Cohort& c : s.cohorts) {
     const std::size_t k = bin_of(c.age);
     const bool inside = c.age + dt <= upper_[k];
@@ -592,6 +631,9 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
         dS = dP * dS;
       *tangent += mandel::rotation(c.R) * dS;
     }
+    if (any_viscosity_) // n eta E_k : D in the cohort's end-of-step frame (3.3a)
+      add_viscous(c, viscous_[bin_of(c.age)], -c.n * f->d_population, Mat3(Q1 * R0),
+                  local_stretching(R0, D1));
   }
 
   // The newborn cohort: contacts formed during the step (rate nu(gd)), represented at age
@@ -618,8 +660,7 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     if (p_.tension_clamp)
       project_compressive(c.S, tangent ? &dP : nullptr);
     if (tangent) {
-      const double dnu = p_.formation_coefficient * p_.formation_exponent *
-                         (gd > 0.0 ? std::pow(gd, p_.formation_exponent - 1.0) : 0.0);
+      const double dnu = p_.formation_rate_derivative(gd);
       const double dn = dt * survive * (dnu - nu * half.d_population);
       Vec6 per_gd = dn * mandel::vec(per_contact) +
                     c.n * force_decay * (1.0 - gd * (half.d_stress - half.d_population)) *
@@ -631,6 +672,11 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
       if (p_.tension_clamp)
         dS = dP * dS;
       *tangent += mandel::rotation(c.R) * dS;
+    }
+    if (any_viscosity_) {
+      const double dnu = p_.formation_rate_derivative(gd);
+      add_viscous(c, viscous_[bin_of(c.age)], dt * survive * (dnu - nu * half.d_population), frame,
+                  local_stretching(frame, D));
     }
     s.cohorts.push_back(c);
   }
@@ -716,7 +762,7 @@ void Law::merge(State& s, bool perturbed) const {
 }
 
 Mat3 Law::stress(const State& s) const {
-  Mat3 sigma = Mat3::Zero();
+  Mat3 sigma = s.viscous;
   for (const Cohort& c : s.cohorts)
     sigma += c.spatial_stress();
   return sigma;

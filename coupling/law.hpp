@@ -71,10 +71,20 @@ struct Parameters {
   /// velocity fluctuations, ~ gamma_dot d, isotropic: docs/theory.md 3.3).
   std::vector<double> pressure_rate;
   std::vector<Fabric> fabric; ///< fabric: one per bin, flow frame
+  /// Contact viscosity eta >= 0 (Kelvin-Voigt dashpots in parallel with every contact's springs,
+  /// docs/theory.md 3.3a): a cohort of n contacts in bin k carries the instantaneous viscous
+  /// stress n eta E_k : D, E_k the bin's stiffness map at unit scale (fabric: N4 + alpha (sym(D A)
+  /// - N4); isotropic: 2 I_sym), turned with the cohort's frame. Not history. 0: none.
+  double viscosity = 0.0;
 
   double formation_rest = 0.0;        ///< formation rate nu = nu_0 + nu_1 gamma_dot_eq^beta
   double formation_coefficient = 0.0; ///< nu_1
   double formation_exponent = 1.0;    ///< beta
+  /// gamma_q >= 0: below it the formation rate per unit strain is constant (beta = 1), the
+  /// quasi-static limit, continuous at gamma_q: nu = nu_0 + nu_1 gamma_q^beta (gamma_dot_eq /
+  /// gamma_q) (docs/theory.md 3.4). `enduring fit` sets it to the lowest calibrated rate, so
+  /// the fitted power law is not extrapolated below the data. 0: the power law everywhere.
+  double formation_quasistatic_rate = 0.0;
   /// Onset (dashpot) stress per new contact per unit gamma_dot_eq, flow frame, compressive.
   Mat3 onset_stress = Mat3::Zero();
 
@@ -90,6 +100,8 @@ struct Parameters {
     return pressure_rate.empty() ? 0.0 : pressure_rate[k];
   }
   double formation_rate(double gamma_dot_eq) const;
+  /// d nu / d gamma_dot_eq (0 at gamma_dot_eq = 0 for beta > 1, as the power law).
+  double formation_rate_derivative(double gamma_dot_eq) const;
 
   /// Throws InputError naming the law.prm key, the value and what is allowed.
   void validate() const;
@@ -120,7 +132,11 @@ struct State {
   /// cell. add_cohort() uses it as the frame at the current time.
   Mat3 flow_frame = Mat3::Identity();
   Mat3 F = Mat3::Identity(); ///< deformation gradient since the start (Green-Naghdi only)
-  double time = 0.0;         ///< time since the start (birth times = time - age)
+  /// The contacts' viscous stress sum_c n_c R_c (E_k : R_c^T D R_c) R_c^T of the last step (its D,
+  /// the populations and frames at its end, before merging); zero before the first step or
+  /// without viscosity. Part of stress(), not history: the next step replaces it.
+  Mat3 viscous = Mat3::Zero();
+  double time = 0.0; ///< time since the start (birth times = time - age)
 };
 
 class Law {
@@ -143,10 +159,13 @@ public:
   /// The consistent tangent of the step from s (s itself is not changed).
   Mat6 tangent(const State& s, const Mat3& L, double dt, bool perturbed) const;
 
-  /// sigma = sum over cohorts (Eq. 12), spatial frame.
+  /// sigma = sum over cohorts (Eq. 12), spatial frame, plus the viscous stress of the last step.
   Mat3 stress(const State& s) const;
-  /// Population and stress summed onto the age partition.
+  /// Population and the cohorts' (spring) stress summed onto the age partition (the viscous
+  /// stress of the last step is not in it: State::viscous).
   AgeTotals totals(const State& s) const;
+  /// Per-contact viscous map of bin k, Mandel 6x6 (eta E_k; zero without viscosity).
+  const Mat6& viscous_map(std::size_t k) const { return viscous_[k]; }
 
   /// Per-contact stiffness of bin k as a Mandel 6x6 (d<f r>/dt = G : D in the cohort frame).
   const Mat6& stiffness(std::size_t k) const { return stiffness_[k]; }
@@ -181,9 +200,9 @@ private:
   }
 
   Parameters p_;
-  std::vector<Mat6> stiffness_;
+  std::vector<Mat6> stiffness_, viscous_;
   std::vector<double> upper_, pressure_;
-  bool any_pressure_ = false;
+  bool any_pressure_ = false, any_viscosity_ = false;
 };
 
 /// gamma_dot_eq = sqrt(2 D:D + gamma_dot_min^2) (Eq. 23, regularized).

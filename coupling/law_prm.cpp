@@ -98,11 +98,13 @@ std::vector<Entry> entries(const Parameters& p) {
       {"Loading", "Stiffness scales", list(p.stiffness_scale)},
       {"Loading", "Tangential stiffness ratio", number(p.tangential_ratio)},
       {"Loading", "Collisional pressure rates", list(p.pressure_rate)},
+      {"Loading", "Contact viscosity", number(p.viscosity)},
       {"Loading", "Fabric nn", nn},
       {"Loading", "Fabric nnnn", nnnn},
       {"Formation", "Rate at rest", number(p.formation_rest)},
       {"Formation", "Rate coefficient", number(p.formation_coefficient)},
       {"Formation", "Rate exponent", number(p.formation_exponent)},
+      {"Formation", "Quasi-static rate", number(p.formation_quasistatic_rate)},
       {"Formation", "Onset stress", list(components(p.onset_stress))},
       {"Integration", "Objective rate", to_string(p.objective_rate)},
       {"Integration", "Tension clamp", p.tension_clamp ? "true" : "false"},
@@ -159,6 +161,11 @@ void declare(params::Registry& r) {
             Patterns::List(Patterns::Double(0.0), 0, 1000, ","),
             "q_k, empty (none) or one per bin [stress * volume per contact]: a contact of bin k "
             "gains the isotropic stress -q_k gamma_dot_eq I per unit time (collisions).");
+  r.declare("Contact viscosity", value("Contact viscosity"), Patterns::Double(0.0),
+            "eta >= 0 [stress * volume * time per contact]: Kelvin-Voigt dashpots in parallel "
+            "with every contact's springs; a cohort of n contacts in bin k carries the viscous "
+            "stress n eta E_k : D (E_k the bin's stiffness map at unit scale), not history. 0: "
+            "none (files without this key).");
   r.declare("Fabric nn", value("Fabric nn"), Patterns::Anything(),
             "'isotropic' or, per bin, <n n> as xx, yy, zz, yz, xz, xy in the flow frame (x flow, "
             "y vorticity, z gradient); bins separated by ';'.");
@@ -172,6 +179,10 @@ void declare(params::Registry& r) {
             "nu_0 of nu = nu_0 + nu_1 gamma_dot_eq^beta [contacts per volume per time].");
   r.declare("Rate coefficient", value("Rate coefficient"), Patterns::Double(0.0), "nu_1.");
   r.declare("Rate exponent", value("Rate exponent"), Patterns::Double(0.0), "beta > 0 [-].");
+  r.declare("Quasi-static rate", value("Quasi-static rate"), Patterns::Double(0.0),
+            "gamma_q >= 0 [1/time]: below it nu = nu_0 + nu_1 gamma_q^beta gamma_dot_eq / gamma_q "
+            "(a constant rate per unit strain, the quasi-static limit). 0: the power law at every "
+            "rate (files without this key).");
   r.declare("Onset stress", value("Onset stress"), Patterns::List(Patterns::Double(), 6, 6, ","),
             "Onset (dashpot) stress per new contact per unit gamma_dot_eq, xx, yy, zz, yz, xz, "
             "xy in the flow frame [stress * volume * time]; must be compressive.");
@@ -212,6 +223,7 @@ Parameters read(const params::Registry& r, const std::string& prefix) {
   p.stiffness = stiffness_model_from_string(get("Loading/Stiffness model"));
   p.stiffness_scale = parse_list(get("Loading/Stiffness scales"), "Loading/Stiffness scales");
   p.tangential_ratio = real("Loading/Tangential stiffness ratio");
+  p.viscosity = real("Loading/Contact viscosity");
   {
     const std::string v = get("Loading/Collisional pressure rates");
     if (v.find_first_not_of(" \t") != std::string::npos)
@@ -239,6 +251,7 @@ Parameters read(const params::Registry& r, const std::string& prefix) {
   p.formation_rest = real("Formation/Rate at rest");
   p.formation_coefficient = real("Formation/Rate coefficient");
   p.formation_exponent = real("Formation/Rate exponent");
+  p.formation_quasistatic_rate = real("Formation/Quasi-static rate");
   p.onset_stress = tensor(parse_list(get("Formation/Onset stress"), "Formation/Onset stress"));
   p.objective_rate = objective_rate_from_string(get("Integration/Objective rate"));
   p.tension_clamp = r.get_bool(base + "Integration/Tension clamp");

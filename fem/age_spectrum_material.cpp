@@ -31,8 +31,9 @@ struct AgeSpectrumState final : MaterialState {
   Mat3 stress() const override { return committed_stress; }
 
   // Layout: cohort count, then per cohort n, age, age_lo, age_hi, S (9), R (9); flow frame
-  // (9), F (9), time. Everything the law reads, bit for bit.
-  static constexpr std::size_t per_cohort = 22, fixed = 19;
+  // (9), F (9), time, the last step's viscous stress (9, docs/theory.md 3.3a). Everything the
+  // law reads and the stress it reports, bit for bit.
+  static constexpr std::size_t per_cohort = 22, fixed = 28;
   void save(std::vector<double>& out) const override {
     const law::State& s = committed;
     out.push_back(static_cast<double>(s.cohorts.size()));
@@ -44,6 +45,7 @@ struct AgeSpectrumState final : MaterialState {
     out.insert(out.end(), s.flow_frame.data(), s.flow_frame.data() + 9);
     out.insert(out.end(), s.F.data(), s.F.data() + 9);
     out.push_back(s.time);
+    out.insert(out.end(), s.viscous.data(), s.viscous.data() + 9);
   }
   const double* restore(const double* in, const double* end) override {
     if (end - in < 1)
@@ -65,6 +67,7 @@ struct AgeSpectrumState final : MaterialState {
     s.flow_frame = Eigen::Map<const Mat3>(in);
     s.F = Eigen::Map<const Mat3>(in + 9);
     s.time = in[18];
+    s.viscous = Eigen::Map<const Mat3>(in + 19);
     committed_stress = law->stress(committed);
     revert();
     return in + fixed;

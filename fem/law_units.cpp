@@ -43,7 +43,9 @@ law::Parameters convert_law(const law::Parameters& p, const units::SIScale& scal
   q.formation_rest *= f(nu_d);
   // nu_1 gamma_dot^beta is a formation rate: nu_1 has (n / time) time^beta.
   q.formation_coefficient *= f({nu_d.L, nu_d.M, nu_d.T + p.formation_exponent});
+  q.formation_quasistatic_rate *= f(rate_d);
   q.onset_stress *= f(times(energy_d, time_d));
+  q.viscosity *= f(times(energy_d, time_d)); // stress x volume x time per contact (3.3a)
   return q;
 }
 
@@ -59,6 +61,7 @@ law::State convert_law_state(const law::State& s, const units::SIScale& scale,
     c.S *= f(stress_d);
   }
   q.time *= f(time_d);
+  q.viscous *= f(stress_d);
   return q;
 }
 

@@ -5,6 +5,7 @@ enduring_add_test(coupling test_coupling LABELS quick)
 # the calibration (`enduring fit`): exact steady state, NNLS, synthetic round trips, bad input.
 add_executable(test_fit test_fit.cpp)
 target_link_libraries(test_fit PRIVATE enduring::coupling GTest::gtest_main enduring_warnings)
+target_compile_definitions(test_fit PRIVATE ENDURING_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 enduring_add_test(fit test_fit LABELS quick)
 # the oscillation datum of the calibration: closed-form modulus vs the integrated law, noise-free
 # recovery of the stiffness scales, the negative control without it, bad oscillation run files.

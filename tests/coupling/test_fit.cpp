@@ -253,24 +253,33 @@ TEST(Nnls, SolvesAKnownBoundConstrainedProblem) {
   EXPECT_LT((nnls(A, A * y) - y).norm(), 1e-12);
 }
 
+namespace {
+
+/// Exact data of a law at gd = 0.5, 1, 2 with the errors of the noisy copies (the round trips').
+std::vector<CalibrationRun> exact_runs(const Parameters& p) {
+  std::vector<CalibrationRun> runs;
+  for (double gd : {0.5, 1.0, 2.0}) {
+    CalibrationRun r = forward_run(p, gd, truth_unloading());
+    std::mt19937_64 rng(1);
+    const CalibrationRun e = noisy(r, rng);
+    r.S_error = e.S_error;
+    r.n_error = e.n_error;
+    r.hazard_error = e.hazard_error;
+    r.stress_rate_error = e.stress_rate_error;
+    r.formation_error = e.formation_error;
+    runs.push_back(r);
+  }
+  return runs;
+}
+
+} // namespace
+
 TEST(Calibration, NoiseFreeDataGiveBackTheLaw) {
   // Three shear rates, exact data with stated errors: every fitted parameter equals the truth
   // to 1e-6 relative (the forward model and the fit use the same exact steady state; the rest
   // is round-off in the least squares).
   const Parameters p = truth();
-  std::vector<CalibrationRun> runs;
-  for (double gd : {0.5, 1.0, 2.0}) {
-    CalibrationRun r = forward_run(p, gd, truth_unloading());
-    std::mt19937_64 rng(1);
-    const CalibrationRun with_errors = noisy(r, rng);
-    r.S_error = with_errors.S_error;
-    r.n_error = with_errors.n_error;
-    r.hazard_error = with_errors.hazard_error;
-    r.stress_rate_error = with_errors.stress_rate_error;
-    r.formation_error = with_errors.formation_error;
-    runs.push_back(r);
-  }
-  const Calibration c = calibrate(runs);
+  const Calibration c = calibrate(exact_runs(p));
   const Parameters& q = c.parameters;
   std::printf("noise-free: %zu Levenberg-Marquardt iterations, spectrum chi2 %.3g\n", c.iterations,
               c.residuals[4].chi2);
@@ -307,6 +316,81 @@ TEST(Calibration, NoiseFreeDataGiveBackTheLaw) {
   EXPECT_NE(calibrated_prm(c).find("# standard error"), std::string::npos);
   EXPECT_EQ(back.c_S, q.c_S);
   EXPECT_EQ(back.pressure_rate.size(), q.pressure_rate.size());
+}
+
+TEST(FlowCurve, QuasiStaticFormationKeepsTheLongAgePopulationBounded) {
+  // docs/theory.md 3.4, 10.7: the long bins break at gamma_dot_eq / c_s (Eq. 23), so the steady
+  // long-age population is nu(gd) x (survival of the short bins) x c_s / gd. With the fitted
+  // power law nu = nu_1 gd^0.8 extrapolated below the slowest run (0.5) it grows as gd^-0.2 as
+  // gd -> 0 (negative control, --quasi-static-formation off); with formation per unit strain
+  // constant there (the default) it stays at its value at 0.5. Both fits are the same at the
+  // calibrated rates (same chi2), and the report shows the flow curve.
+  Parameters p = truth();
+  p.formation_exponent = 0.8;
+  const std::vector<CalibrationRun> runs = exact_runs(p);
+  CalibrationOptions off;
+  off.quasistatic_formation = false;
+  const Calibration plain = calibrate(runs, off);
+  const Calibration c = calibrate(runs, CalibrationOptions{});
+  EXPECT_EQ(c.parameters.formation_quasistatic_rate, 0.5);
+  EXPECT_EQ(plain.parameters.formation_quasistatic_rate, 0.0);
+  EXPECT_NEAR(c.residuals[4].chi2, plain.residuals[4].chi2,
+              1e-9 * std::max(1.0, plain.residuals[4].chi2));
+  EXPECT_NE(c.report.find("steady flow curve on [0.0001, 4]"), std::string::npos) << c.report;
+  auto long_population = [](const Parameters& q, double gd) {
+    const SteadySpectrum s = steady_spectrum(q, gd);
+    double n = 0.0;
+    for (std::size_t k = q.short_bins(); k < q.bins(); ++k)
+      n += s.n[k];
+    return n;
+  };
+  const double at_q = long_population(c.parameters, 0.5),
+               plain_q = long_population(plain.parameters, 0.5);
+  EXPECT_NEAR(at_q, plain_q, 1e-12 * plain_q);
+  for (double gd : {1e-4, 1e-3, 1e-2, 0.1}) {
+    const double eq = std::sqrt(gd * gd + p.shear_rate_min * p.shear_rate_min),
+                 eq_q = std::sqrt(0.25 + p.shear_rate_min * p.shear_rate_min);
+    const double qs = long_population(c.parameters, gd), pl = long_population(plain.parameters, gd);
+    std::printf("gd %g: long-age population quasi-static %.6g, power law %.6g (x %.4g, "
+                "(gd/0.5)^-0.2 = %.4g)\n",
+                gd, qs, pl, pl / plain_q, std::pow(eq / eq_q, -0.2));
+    EXPECT_NEAR(qs, at_q, 1e-9 * at_q) << gd;
+    EXPECT_NEAR(pl / plain_q, std::pow(eq / eq_q, -0.2), 1e-9 * pl / plain_q) << gd;
+  }
+}
+
+TEST(FlowCurve, TheCalibratedQuickTierLawDoesNotWeakenInShear) {
+  // The law fitted to the quick tier's DEM runs (tests/coupling/data/quick_tier_law.prm; formation
+  // exponent 0.786 +- 0.136 over the rates 0.025-0.2). With its quasi-static formation below
+  // 0.025 (3.4) the steady sigma_xz rises with the rate over [1e-5, 0.4] (a fall below 1e-6 of the
+  // stress would be the closed form's round-off) and tends to a rate-independent yield stress;
+  // negative control: the same law with the power law extrapolated (gamma_q = 0) falls from
+  // ~313 at 1e-5 to its minimum near 0.02 (10.7), the rate weakening that made the quasi-static
+  // Couette cell ill-posed. The pressure dips by < 1% at 1e-4-5e-3 (reported, 10.7).
+  Parameters p = read_file(ENDURING_TEST_DATA_DIR "/quick_tier_law.prm");
+  ASSERT_EQ(p.formation_quasistatic_rate, 0.025);
+  const std::vector<double> rates = log_rates(1e-5, 0.4, 8);
+  const FlowCurve f = flow_curve(p, rates);
+  Parameters power = p;
+  power.formation_quasistatic_rate = 0.0;
+  const FlowCurve g = flow_curve(power, rates);
+  std::printf("quasi-static formation: sigma_xz %.5g (1e-5) ... %.5g (0.4), largest fall %.3g; "
+              "pressure %.5g ... %.5g, largest fall %.3g from %.3g to %.3g\n",
+              f.shear.front(), f.shear.back(), f.shear_drop, f.pressure.front(), f.pressure.back(),
+              f.pressure_drop, f.pressure_drop_from, f.pressure_drop_to);
+  std::printf("power law extrapolated: sigma_xz %.5g (1e-5) ... %.5g (0.4), largest fall %.3g from "
+              "%.3g to %.3g\n",
+              g.shear.front(), g.shear.back(), g.shear_drop, g.shear_drop_from, g.shear_drop_to);
+  EXPECT_LE(f.shear_drop, 1e-6);
+  EXPECT_GT(f.shear.front(), 0.0);
+  EXPECT_GT(g.shear_drop, 0.5);
+  EXPECT_LT(g.shear_drop_to, 0.05);
+  // Above the slowest run the two laws are the same.
+  for (std::size_t i = 0; i < rates.size(); ++i)
+    if (rates[i] >= 0.025) {
+      EXPECT_EQ(f.shear[i], g.shear[i]) << rates[i];
+    }
+  EXPECT_LT(f.pressure_drop, 0.01);
 }
 
 TEST(Calibration, TheClosureBeforeUnloadingCannotFitDataWithUnloading) {

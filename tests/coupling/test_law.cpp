@@ -1,6 +1,7 @@
 // The age-spectrum law against closed forms (docs/theory.md): exact relaxation, the per-cohort
 // power law of Eqs. 24-28, Jaumann start-up in simple shear, objectivity, the consistent
 // tangent, time-step convergence and the tension clamp.
+#include "common/error.hpp"
 #include "coupling/law.hpp"
 #include "law_fixtures.hpp"
 
@@ -572,4 +573,102 @@ TEST(Merge, SlotDecisionsDoNotDependOnTheTimeUnit) {
     EXPECT_LT(worst, 1e-10) << "time unit " << unit;
     EXPECT_EQ(cohorts_a, cohorts_b) << "time unit " << unit; // the same merges
   }
+}
+
+TEST(Viscosity, JaumannStartUpGainsEtaGammaDotFromTheFirstStep) {
+  // One isotropic cohort with contact viscosity eta (docs/theory.md 3.3a): the dashpots add the
+  // instantaneous 2 n eta D, so sigma_xz = (the Jaumann start-up closed form) + eta gamma_dot
+  // from the first step on; N1 is unchanged up to the half-step turn of the dashpot stress.
+  const double cs = 2.0, G = 1.3, eta = 0.37, rate = 1.0, dt = 0.005;
+  Parameters p = single_bin(0.0, rate / cs, G);
+  p.viscosity = eta;
+  const Law law(p);
+  State s = law.initial_state();
+  law.add_cohort(s, 1.0, 0.0, Mat3::Zero());
+  double shear_error = 0.0, normal_error = 0.0;
+  for (int i = 1; i <= 2000; ++i) {
+    law.step(s, shear(rate), dt, false);
+    const Mat3 sigma = law.stress(s);
+    const double g = rate * dt * i;
+    shear_error =
+        std::max(shear_error, std::abs(sigma(0, 2) - eta * rate - shear_stress(G, cs, g)));
+    normal_error = std::max(
+        normal_error, std::abs(sigma(0, 0) - sigma(2, 2) - first_normal_difference(G, cs, g)));
+    if (i == 1) {
+      EXPECT_NEAR(sigma(0, 2), eta * rate + shear_stress(G, cs, g), 1e-5);
+    }
+  }
+  std::printf("viscous start-up (eta %.2f, dt %.3f): max error sigma_xz %.2e, N1 %.2e (of G "
+              "c_s/(1+c_s^2) = %.2f)\n",
+              eta, dt, shear_error, normal_error, G * cs / (1 + cs * cs));
+  EXPECT_LT(shear_error, 1e-5); // the springs' step error (second order, see above)
+  // N1: the dashpot stress of a step is reported at its end, turned by the step's second half
+  // rotation exp(W dt/2) from the mid-step frame it was computed in (what makes it exactly
+  // objective, next tests): 2 eta D turned by gamma_dot dt/4 has N1 = 2 eta gamma_dot
+  // sin(gamma_dot dt/2) = eta gamma_dot^2 dt to first order, which vanishes with dt.
+  EXPECT_LT(normal_error, eta * rate * rate * dt * 1.01 + 1e-4);
+  EXPECT_GT(normal_error, eta * rate * rate * dt * 0.99 - 1e-4);
+  // Stopping removes the viscous stress at once (it is not history).
+  const Mat3 before = law.stress(s);
+  law.step(s, Mat3::Zero(), dt, false);
+  EXPECT_NEAR(before(0, 2) - law.stress(s)(0, 2), eta * rate, 2e-3);
+  EXPECT_EQ(s.viscous.norm(), 0.0);
+}
+
+TEST(Viscosity, TangentMatchesFiniteDifferences) {
+  // The full fabric law with every bin's dashpots: their tangent n eta M(R) E_k M(R)^T and the
+  // rate dependence of the populations they act through.
+  Parameters p = full_law();
+  p.tension_clamp = false;
+  p.viscosity = 0.8;
+  expect_tangent_matches_finite_differences(p, "tangent (viscosity)");
+}
+
+TEST(Viscosity, RotationAboutTheVorticityAxisIsExact) {
+  // The viscous stress is a function of the current D and the cohorts' current frames, so it
+  // turns with a superposed rigid rotation like the springs' stress.
+  Parameters p = full_law();
+  p.viscosity = 0.8;
+  const Law law(p);
+  const double e = objectivity_error(law, spin_about(Vec3(0, 1, 0), 0.7), 0.01);
+  std::printf("viscosity, rotation about the vorticity axis: max relative error %.2e\n", e);
+  EXPECT_LT(e, 1e-12);
+}
+
+TEST(Formation, QuasiStaticBelowTheRateIsAConstantRatePerUnitStrain) {
+  // docs/theory.md 3.4: nu = nu_0 + nu_1 gamma_q^beta gamma_dot / gamma_q below gamma_q, the
+  // power law above, continuous at gamma_q (its slope jumps from nu_1 gamma_q^(beta-1) to beta
+  // times that).
+  Parameters p = full_law();
+  p.formation_rest = 0.3;
+  p.formation_coefficient = 10.0;
+  p.formation_exponent = 0.8;
+  p.formation_quasistatic_rate = 0.5;
+  const double q = 0.5, at = p.formation_rate(q);
+  EXPECT_NEAR(p.formation_rate(q * (1 - 1e-12)), at, 1e-10 * at);
+  EXPECT_NEAR(at, 0.3 + 10.0 * std::pow(q, 0.8), 1e-12 * at);
+  for (double g : {1e-4, 1e-2, 0.25})
+    EXPECT_NEAR((p.formation_rate(g) - 0.3) / g, 10.0 * std::pow(q, 0.8) / q, 1e-12 * at / q) << g;
+  EXPECT_EQ(p.formation_rate(1.0), 0.3 + 10.0);
+  EXPECT_NEAR(p.formation_rate_derivative(0.1), 10.0 * std::pow(q, -0.2), 1e-12);
+  EXPECT_NEAR(p.formation_rate_derivative(2.0), 8.0 * std::pow(2.0, -0.2), 1e-12);
+  const double h = 1e-6;
+  for (double g : {0.1, 2.0})
+    EXPECT_NEAR((p.formation_rate(g + h) - p.formation_rate(g - h)) / (2 * h),
+                p.formation_rate_derivative(g), 1e-6)
+        << g;
+  p.formation_quasistatic_rate = -1.0;
+  EXPECT_THROW(p.validate(), InputError);
+}
+
+TEST(Tangent, MatchesFiniteDifferencesBelowTheQuasiStaticRate) {
+  // The tangent's formation term with gamma_dot_eq (about 0.2) below gamma_q = 0.5, where
+  // d nu / d gamma_dot_eq is the quasi-static nu_1 gamma_q^(beta - 1), with contact dashpots
+  // (whose populations depend on it too).
+  Parameters p = full_law();
+  p.tension_clamp = false;
+  p.formation_exponent = 0.8;
+  p.formation_quasistatic_rate = 0.5;
+  p.viscosity = 0.3;
+  expect_tangent_matches_finite_differences(p, "tangent (quasi-static formation)");
 }

@@ -84,6 +84,23 @@ TEST(LawPrm, RoundTripKeepsEveryParameter) {
   const Parameters closure = parse(to_prm(p));
   EXPECT_TRUE(closure == p);
   EXPECT_EQ(closure.c_S_value(), 0.37);
+  // The contact viscosity (docs/theory.md 3.3a): written, read back; a file without the key
+  // (written before it existed) reads 0.
+  p.viscosity = 2.5e-3;
+  EXPECT_TRUE(parse(to_prm(p)) == p);
+  std::string old = to_prm(p);
+  const std::size_t at = old.find("  set Contact viscosity");
+  ASSERT_NE(at, std::string::npos);
+  old.erase(at, old.find('\n', at) - at + 1);
+  EXPECT_EQ(parse(old).viscosity, 0.0);
+  // The quasi-static formation rate (3.4) likewise.
+  p.formation_quasistatic_rate = 0.0125;
+  EXPECT_TRUE(parse(to_prm(p)) == p);
+  std::string older = to_prm(p);
+  const std::size_t q = older.find("  set Quasi-static rate");
+  ASSERT_NE(q, std::string::npos);
+  older.erase(q, older.find('\n', q) - q + 1);
+  EXPECT_EQ(parse(older).formation_quasistatic_rate, 0.0);
 }
 
 TEST(LawPrm, BadEntriesGiveOneLineInputErrors) {
@@ -121,6 +138,18 @@ TEST(LawPrm, BadEntriesGiveOneLineInputErrors) {
       error_of("subsection Loading\n set Collisional pressure rates = 1, 2\nend\n");
   EXPECT_NE(q.find("Collisional pressure rates"), std::string::npos) << q;
   EXPECT_NE(q.find("16 bins"), std::string::npos) << q;
+  for (const char* v : {"-1", "x"}) {
+    const std::string qs =
+        error_of(std::string("subsection Formation\n set Quasi-static rate = ") + v + "\nend\n");
+    EXPECT_NE(qs.find("Quasi-static rate"), std::string::npos) << qs;
+    EXPECT_EQ(qs.find('\n'), std::string::npos) << qs;
+  }
+  for (const char* v : {"-1", "x"}) {
+    const std::string eta =
+        error_of(std::string("subsection Loading\n set Contact viscosity = ") + v + "\nend\n");
+    EXPECT_NE(eta.find("Contact viscosity"), std::string::npos) << eta;
+    EXPECT_EQ(eta.find('\n'), std::string::npos) << eta;
+  }
 }
 
 TEST(Point, SteadyShearThenStopKeepsTheLongAgeStress) {

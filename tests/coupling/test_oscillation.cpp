@@ -107,6 +107,43 @@ std::vector<OscillationRun> oscillations(const Parameters& p) {
   return out;
 }
 
+/// The integrated law's lock-in modulus (case 08's measure) over `cycles` cycles of shear
+/// strain amplitude g0 at period T, `per` steps per period, from state s at rest: each step takes
+/// the exact mean rate of the strain g0/w (1 - cos w t); the mean over the cycles after the first.
+std::complex<double> integrated_lock_in(const Law& law, const State& s, double T, int per,
+                                        int cycles, double g0) {
+  State x = s;
+  const double w = 2 * pi / T, h = T / per;
+  std::vector<double> t, sxz;
+  for (int j = 0; j < per * cycles; ++j) {
+    Mat3 L = Mat3::Zero();
+    L(0, 2) = g0 / w * (std::cos(w * h * j) - std::cos(w * h * (j + 1))) / h;
+    law.step(x, L, h, false);
+    t.push_back(h * (j + 1));
+    const Mat3 m = law.stress(x);
+    sxz.push_back(0.5 * (m(0, 2) + m(2, 0)));
+  }
+  const auto cyc = lock_in_cycles(t, sxz, 0.0, T, g0, cycles);
+  EXPECT_EQ(cyc.size(), std::size_t(cycles - 1));
+  std::complex<double> mean = 0.0;
+  for (const auto& c : cyc)
+    mean += std::complex<double>(c.first, c.second) / double(cyc.size());
+  return mean;
+}
+
+/// The truth law with shear-rate-independent rates (gamma_dot_min = 1 >> the amplitude 0.01,
+/// formation at rest only, no tension clamp): linear and time-invariant about its state at rest.
+Parameters linear_time_invariant_law() {
+  Parameters p = truth();
+  p.shear_rate_min = 1.0;
+  p.formation_rest = 10.0;
+  p.formation_coefficient = 0.0;
+  p.onset_stress = -0.01 * Mat3::Identity();
+  p.tension_clamp = false;
+  p.validate();
+  return p;
+}
+
 } // namespace
 
 TEST(Oscillation, ClosedFormModulusIsTheIntegratedLawsLockIn) {
@@ -116,13 +153,7 @@ TEST(Oscillation, ClosedFormModulusIsTheIntegratedLawsLockIn) {
   // the integrated law over whole cycles (the lock-in of validation case 08) must give the
   // closed form. The difference is the law's cohort merging (docs/theory.md 10.4: merged
   // contacts age at the rates of their mean age), at most ~2% of |G*| here; tolerance 4%.
-  Parameters p = truth();
-  p.shear_rate_min = 1.0;
-  p.formation_rest = 10.0;
-  p.formation_coefficient = 0.0;
-  p.onset_stress = -0.01 * Mat3::Identity();
-  p.tension_clamp = false;
-  p.validate();
+  Parameters p = linear_time_invariant_law();
   const Law law(p);
   State s = law.initial_state();
   for (int i = 0; i < 40000; ++i) // 40 time units at rest: every bin's population steady
@@ -130,24 +161,7 @@ TEST(Oscillation, ClosedFormModulusIsTheIntegratedLawsLockIn) {
   const double g0 = 0.01;
   double worst = 0.0;
   for (double T : {1e-3, 1e-2, 1e-1, 1.0}) {
-    State x = s;
-    const int per = 200, cycles = 6;
-    const double w = 2 * pi / T, h = T / per;
-    std::vector<double> t, sxz;
-    for (int j = 0; j < per * cycles; ++j) {
-      // The exact mean rate of the step: strain g0/w (1 - cos w t).
-      Mat3 L = Mat3::Zero();
-      L(0, 2) = g0 / w * (std::cos(w * h * j) - std::cos(w * h * (j + 1))) / h;
-      law.step(x, L, h, false);
-      t.push_back(h * (j + 1));
-      const Mat3 m = law.stress(x);
-      sxz.push_back(0.5 * (m(0, 2) + m(2, 0)));
-    }
-    const auto cyc = lock_in_cycles(t, sxz, 0.0, T, g0, cycles);
-    ASSERT_EQ(cyc.size(), std::size_t(cycles - 1));
-    std::complex<double> mean = 0.0;
-    for (const auto& c : cyc)
-      mean += std::complex<double>(c.first, c.second) / double(cyc.size());
+    const std::complex<double> mean = integrated_lock_in(law, s, T, 200, 6, g0);
     const std::complex<double> exact = complex_modulus(p, 1e-12, T);
     const double e = std::abs(mean - exact) / std::abs(exact);
     worst = std::max(worst, e);
@@ -307,4 +321,71 @@ TEST(Oscillation, RunFilesWithoutWhatTheDatumNeedsAreRefused) {
   EXPECT_NE(b.find("oscillate segment"), std::string::npos);
   EXPECT_NE(message((dir / "absent.h5").string()).find("cannot open"), std::string::npos);
   std::filesystem::remove_all(dir);
+}
+
+TEST(Viscosity, ClosedFormLossModulusOfKelvinVoigtMaxwellCohortsIsTheLockIn) {
+  // The linear, time-invariant law of the lock-in test above with contact dashpots: eta such
+  // that the dashpots' i w eta_eff at T = 1e-3 equals |G*| of the springs. The integrated law's
+  // lock-in gives the closed form with the viscous term (docs/theory.md 10.6); negative
+  // control: the closed form without it is > 30% off at T = 1e-3.
+  Parameters p = linear_time_invariant_law();
+  const std::complex<double> springs = complex_modulus(p, 1e-12, 1e-3);
+  Parameters unit = p;
+  unit.viscosity = 1.0;
+  const double per_eta = (complex_modulus(unit, 1e-12, 1e-3) - springs).imag();
+  ASSERT_GT(per_eta, 0.0);
+  p.viscosity = std::abs(springs) / per_eta;
+  const Law law(p);
+  State s = law.initial_state();
+  for (int i = 0; i < 40000; ++i)
+    law.step(s, Mat3::Zero(), 1e-3, false);
+  const double g0 = 0.01;
+  for (double T : {1e-3, 1e-2, 1e-1}) {
+    const std::complex<double> mean = integrated_lock_in(law, s, T, 400, 6, g0);
+    const std::complex<double> exact = complex_modulus(p, 1e-12, T);
+    Parameters no_eta = p;
+    no_eta.viscosity = 0.0;
+    const std::complex<double> maxwell = complex_modulus(no_eta, 1e-12, T);
+    const double e = std::abs(mean - exact) / std::abs(exact);
+    std::printf("Kelvin-Voigt-Maxwell T = %g: lock-in G' %.6g G'' %.6g, closed form %.6g %.6g "
+                "(without eta %.6g %.6g), |diff|/|G*| %.2e\n",
+                T, mean.real(), mean.imag(), exact.real(), exact.imag(), maxwell.real(),
+                maxwell.imag(), e);
+    EXPECT_LT(e, 0.06) << "T " << T;
+    if (T == 1e-3) {
+      EXPECT_GT(std::abs(mean - maxwell) / std::abs(mean), 0.3);
+    }
+  }
+}
+
+TEST(Viscosity, SpectraAndLossModuliGiveBackTheContactViscosity) {
+  // Noise-free steady spectra (which carry the steady viscous stress n_k eta E_k : D of every
+  // bin) and G', G'' at four periods (G'' carrying i w eta_eff): the fit with the contact
+  // viscosity gives eta back with the stiffness scales; the fit without it cannot reproduce
+  // G'' (negative control).
+  Parameters p = truth();
+  {
+    Parameters unit = p;
+    unit.viscosity = 1.0;
+    const double per_eta =
+        (complex_modulus(unit, 0.1, 1e-3) - complex_modulus(p, 0.1, 1e-3)).imag();
+    p.viscosity = 0.5 * std::abs(complex_modulus(p, 0.1, 1e-3)) / per_eta;
+  }
+  CalibrationOptions o;
+  o.oscillations = oscillations(p);
+  o.fit_loss_modulus = true;
+  o.fit_viscosity = true;
+  const Calibration c = calibrate(steady_runs(p), o);
+  std::printf("viscosity: truth %.8g, fitted %.8g +- %.3g; spectrum chi2 %.3g, moduli chi2 %.3g\n",
+              p.viscosity, c.parameters.viscosity, c.viscosity_error, c.residuals[4].chi2,
+              c.residuals.back().chi2);
+  EXPECT_NEAR(c.parameters.viscosity, p.viscosity, 1e-5 * p.viscosity);
+  for (std::size_t k = 1; k < p.bins(); ++k)
+    EXPECT_NEAR(c.parameters.stiffness_scale[k], p.stiffness_scale[k], 1e-4 * p.stiffness_scale[k])
+        << "bin " << k;
+  EXPECT_GT(c.viscosity_error, 0.0);
+  o.fit_viscosity = false;
+  const Calibration without = calibrate(steady_runs(p), o);
+  std::printf("without the viscosity: moduli chi2 %.3g\n", without.residuals.back().chi2);
+  EXPECT_GT(without.residuals.back().chi2, 100.0);
 }

@@ -146,10 +146,10 @@ TEST(CouetteLawInTheCell, RigidRotationFromAStressedStateAddsNoStress) {
 
 TEST(CouetteRestart, SavedCellContinuesIdentically) {
   // The example law (variable-size state), a no-slip bottom, inertia, a refined inner wall
-  // (hanging nodes): run 6 steps, save, run to the end; a cell restored from the files must
-  // give the same torque history as the one that went on (bit-identical on the same ranks).
-  // A one-rank cell restored from the same files (a 2-rank checkpoint repartitioned when run
-  // on 2 ranks) agrees to solver tolerance.
+  // (hanging nodes), contact dashpots: run 6 steps, save, run to the end; a cell restored from the
+  // files must give the same torque history as the one that went on (bit-identical on the same
+  // ranks). A one-rank cell restored from the same files (a 2-rank checkpoint repartitioned when
+  // run on 2 ranks) agrees to solver tolerance.
   CellParameters p;
   p.radial_cells = 4;
   p.axial_cells = 2;
@@ -159,7 +159,11 @@ TEST(CouetteRestart, SavedCellContinuesIdentically) {
   p.time_step = 0.05;
   p.drive = Schedule::parse("steady(rate=0.1, duration=0.4); stop(duration=0.2)",
                             DrivenQuantity::angular_velocity);
-  const auto material = std::make_shared<AgeSpectrumMaterial>(law::Parameters::example());
+  // With contact dashpots (docs/theory.md 3.3a): the checkpoint must carry the last step's
+  // viscous stress too, the part of the committed stress that is not history.
+  law::Parameters law_parameters = law::Parameters::example();
+  law_parameters.viscosity = 0.5;
+  const auto material = std::make_shared<AgeSpectrumMaterial>(law_parameters);
   const ScratchDir dir("enduring_fem_restart_");
   const std::string prefix = (dir / "cell").string();
 

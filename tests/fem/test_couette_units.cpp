@@ -47,6 +47,7 @@ law::Parameters test_law() {
   p.pressure_rate.assign(p.bins(), 0.0);
   for (std::size_t k = 0; k < p.bins(); ++k)
     p.pressure_rate[k] = 0.002 * static_cast<double>(k + 1);
+  p.viscosity = 0.05; // contact dashpots (docs/theory.md 3.3a)
   return p;
 }
 
@@ -111,12 +112,36 @@ TEST(LawUnits, RoundTripAndDimensionlessParametersUnchanged) {
     EXPECT_NEAR(back.partition.upper(k) / p.partition.upper(k), 1.0, 1e-15);
   EXPECT_NEAR(back.formation_coefficient / p.formation_coefficient, 1.0, 1e-14);
   EXPECT_NEAR(back.onset_stress(0, 0) / p.onset_stress(0, 0), 1.0, 1e-14);
+  EXPECT_NEAR(si.viscosity / p.viscosity, s.unit(Quantity::energy) * s.time_unit_s,
+              1e-15 * s.unit(Quantity::energy) * s.time_unit_s);
+  EXPECT_NEAR(back.viscosity / p.viscosity, 1.0, 1e-14);
   // The Maxwell material: G a stress, tau a time.
   MaxwellParameters m;
   const MaxwellParameters ms = convert_maxwell(m, s, UnitDirection::to_si);
   EXPECT_NEAR(ms.shear_modulus, s.unit(Quantity::stress), 1e-15 * s.unit(Quantity::stress));
   EXPECT_NEAR(ms.relaxation_time, s.time_unit_s, 1e-15 * s.time_unit_s);
   EXPECT_EQ(ms.c_s, m.c_s);
+}
+
+TEST(LawUnits, StateConversionCarriesTheViscousStress) {
+  // A state stepped in SI and converted to code units is the state stepped in code units: the
+  // cohorts and the last step's viscous stress (3.3a), which is a stress.
+  const law::Parameters p = test_law();
+  const units::SIScale s = scale();
+  const law::Law code(p), si(convert_law(p, s, UnitDirection::to_si));
+  law::State a = code.initial_state(), b = si.initial_state();
+  for (int n = 0; n < 30; ++n) {
+    code.step(a, law::testing::shear(0.3), 0.02, false);
+    si.step(b, law::testing::shear(0.3) / s.time_unit_s, 0.02 * s.time_unit_s, false);
+  }
+  const law::State back = convert_law_state(b, s, UnitDirection::to_code);
+  ASSERT_GT(a.viscous.norm(), 0.0);
+  EXPECT_LT((back.viscous - a.viscous).norm(), 1e-12 * a.viscous.norm());
+  EXPECT_LT((code.stress(back) - code.stress(a)).norm(), 1e-12 * code.stress(a).norm());
+  // Negative control: the viscous stress left in SI is off by the stress unit.
+  law::State wrong = back;
+  wrong.viscous = b.viscous;
+  EXPECT_GT((wrong.viscous - a.viscous).norm(), 0.5 * a.viscous.norm());
 }
 
 TEST(LawUnits, LawIsInvariantUnderTheConversion) {
@@ -143,7 +168,8 @@ TEST(LawUnits, LawIsInvariantUnderTheConversion) {
        [&](law::Parameters& q) {
          q.formation_coefficient *= std::pow(s.time_unit_s, -p.formation_exponent);
        }},
-      {"onset stress", [&](law::Parameters& q) { q.onset_stress = p.onset_stress; }}};
+      {"onset stress", [&](law::Parameters& q) { q.onset_stress = p.onset_stress; }},
+      {"contact viscosity", [&](law::Parameters& q) { q.viscosity = p.viscosity; }}};
   for (const auto& [name, revert] : undo) {
     law::Parameters wrong = si;
     revert(wrong);
