@@ -11,8 +11,9 @@ using namespace enduring::law;
 namespace {
 
 /// The example law with an anisotropic fabric in every bin, the tension clamp on and the slow
-/// rates of Eqs. 24-25 switched on.
-Parameters bench_law(bool formation) {
+/// rates of Eqs. 24-25 switched on; optionally contact dashpots in every cohort (3.3a, the
+/// calibrated laws' default).
+Parameters bench_law(bool formation, double viscosity = 0.0) {
   Parameters p = Parameters::example();
   p.stiffness = StiffnessModel::fabric;
   p.tangential_ratio = 0.4;
@@ -38,6 +39,7 @@ Parameters bench_law(bool formation) {
   p.c_f = 0.1;
   if (!formation)
     p.formation_coefficient = 0.0;
+  p.viscosity = viscosity;
   return p;
 }
 
@@ -93,5 +95,29 @@ void BM_LawStepWithTangent(benchmark::State& bench) {
   }
 }
 BENCHMARK(BM_LawStepWithTangent)->Arg(64);
+
+// The same two with contact dashpots (docs/theory.md 3.3a): one more 6x6 map per cohort.
+void BM_LawStepWithDashpots(benchmark::State& bench) {
+  const Law law(bench_law(false, 0.5));
+  State s = loaded_state(law, static_cast<int>(bench.range(0)));
+  const Mat3 L = shear(1e-3);
+  for (auto _ : bench) {
+    law.step(s, L, 1e-3, true);
+    benchmark::DoNotOptimize(s.cohorts.data());
+  }
+  bench.counters["cohorts"] = static_cast<double>(s.cohorts.size());
+}
+BENCHMARK(BM_LawStepWithDashpots)->Arg(64);
+
+void BM_LawStepWithDashpotsAndTangent(benchmark::State& bench) {
+  const Law law(bench_law(false, 0.5));
+  State s = loaded_state(law, static_cast<int>(bench.range(0)));
+  Mat6 tangent;
+  for (auto _ : bench) {
+    law.step(s, shear(1e-3), 1e-3, true, &tangent);
+    benchmark::DoNotOptimize(tangent.data());
+  }
+}
+BENCHMARK(BM_LawStepWithDashpotsAndTangent)->Arg(64);
 
 } // namespace

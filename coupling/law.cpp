@@ -576,9 +576,8 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
   // that a superposed rotation turns it exactly — and its tangent n eta M(R_{n+1}) E_k
   // M(R_mid)^T + (dn/dgd) vec(...) (x) dgd/dD.
   s.viscous.setZero();
-  auto add_viscous = [&](const Cohort& c, const Mat6& E, double dn_dgd, const Mat3& R_mid,
-                         const Vec6& stretching) {
-    const Vec6 local = E * stretching;
+  auto add_viscous = [&](const Cohort& c, const Mat6& E, const Vec6& local, double dn_dgd,
+                         const Mat3& R_mid) {
     s.viscous += c.n * (c.R * mandel::mat(local) * c.R.transpose());
     if (tangent) {
       const Mat6 M = mandel::rotation(c.R);
@@ -603,7 +602,18 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     }
     const Mat6& G = inside ? stiffness_[k] : mean_stiffness(c.age, c.age + dt, k, scratch);
     // Pi / n = G : D - q gamma_dot_eq I in the cohort frame (I is frame-independent)
-    Vec6 load = G * local_stretching(c.R, D1);
+    const Vec6 stretching = local_stretching(c.R, D1);
+    Vec6 load = G * stretching;
+    // The dashpots' E_k : stretching in the end-of-step bin kv (3.3a): inside one bin with g_k > 0
+    // it is (eta / g_k) G : stretching, already computed for the springs.
+    Vec6 viscous_local;
+    std::size_t kv = k;
+    if (any_viscosity_) {
+      kv = bin_of(c.age + dt);
+      const double g = p_.stiffness_scale[k];
+      viscous_local = inside && kv == k && g > 0.0 ? Vec6((p_.viscosity / g) * load)
+                                                   : Vec6(viscous_[kv] * stretching);
+    }
     const double q =
         !any_pressure_ ? 0.0 : (inside ? pressure_[k] : mean_pressure_rate(c.age, c.age + dt, k));
     if (q > 0.0)
@@ -632,8 +642,7 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
       *tangent += mandel::rotation(c.R) * dS;
     }
     if (any_viscosity_) // n eta E_k : D in the cohort's end-of-step frame (3.3a)
-      add_viscous(c, viscous_[bin_of(c.age)], -c.n * f->d_population, Mat3(Q1 * R0),
-                  local_stretching(R0, D1));
+      add_viscous(c, viscous_[kv], viscous_local, -c.n * f->d_population, Mat3(Q1 * R0));
   }
 
   // The newborn cohort: contacts formed during the step (rate nu(gd)), represented at age
@@ -675,8 +684,9 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     }
     if (any_viscosity_) {
       const double dnu = p_.formation_rate_derivative(gd);
-      add_viscous(c, viscous_[bin_of(c.age)], dt * survive * (dnu - nu * half.d_population), frame,
-                  local_stretching(frame, D));
+      const Mat6& E = viscous_[bin_of(c.age)];
+      add_viscous(c, E, Vec6(E * local_stretching(frame, D)),
+                  dt * survive * (dnu - nu * half.d_population), frame);
     }
     s.cohorts.push_back(c);
   }
