@@ -75,13 +75,30 @@ const std::vector<Command>& commands() {
        "carried by old contacts; --csv exports one dataset.\n",
        dem::stats::spectra_main, nullptr},
       {"fit", "calibrate the age-spectrum law from run files: run.h5... -> law.prm",
-       "usage: enduring fit RUN.h5 [RUN.h5 ...] -o LAW.prm [--long-age A]\n"
-       "       [--stiffness fabric|isotropic] [--objective-rate jaumann|green-naghdi]\n"
-       "       [--stress-rate measured|population] [--tangential-ratio X] [--c-p X]\n"
-       "       [--c-f X] [--min-shear-rate X] [--quiet]\n"
-       "Fits the law's rates, c_s (Eq. 23), formation rate, stiffness scales and onset stress\n"
-       "to the age statistics of steady-shear run files (one or several shear rates), writes\n"
-       "LAW.prm with the uncertainties as comments and prints the fit report.\n",
+       "usage: enduring fit RUN.h5 [RUN.h5 ...] -o LAW.prm [options]\n"
+       "Fits the law's rates, c_s (Eq. 23), formation rate, stiffness scales, unloading and\n"
+       "collisional pressure rates, contact viscosity and onset stress to the age statistics of\n"
+       "steady-shear run files (one or several shear rates), writes LAW.prm with the\n"
+       "uncertainties as comments and prints the fit report (docs/theory.md, \"Calibration\").\n"
+       "  --long-age A                     first age of the long bins (Eq. 23)\n"
+       "  --stiffness fabric|isotropic     the loading model (default fabric)\n"
+       "  --objective-rate jaumann|green-naghdi\n"
+       "  --tangential-ratio X             k_t / k_n (default: the run files')\n"
+       "  --min-shear-rate X               gamma_dot_min of gamma_dot_eq\n"
+       "  --stress-rate measured|population, --unloading fit|none,\n"
+       "  --stress-weissenberg fit|c_s, --collisional-pressure fit|none\n"
+       "  --oscillation RUN.h5             (repeatable) an oscillatory run: G', G'' datum\n"
+       "  --oscillation-rate X             the steady rate the oscillations start from\n"
+       "  --oscillation-loss check|fit     G'' a check or a datum (default: fit with --viscosity "
+       "fit)\n"
+       "  --viscosity fit|none             contact dashpots in every cohort (default fit)\n"
+       "  --quasi-static-formation on|off  nu per unit strain constant below the slowest run\n"
+       "                                   (default on)\n"
+       "  --perturbed RUN.h5               c_p, c_f from a stop-then-kicks run (Eqs. 24-28)\n"
+       "  --perturbed-min-age A            youngest age of its hazard fit (default 1)\n"
+       "  --c-p X, --c-f X                 Eqs. 24-25 given instead\n"
+       "  --check RUN.h5                   a held-out run: the law's prediction against it\n"
+       "  --quiet                          no report\n",
        law::fit_main, nullptr},
       {"point", "drive the law at a material point: law.prm + schedule -> point.h5",
        "usage: enduring point LAW.prm SCHEDULE.prm [-o POINT.h5]\n"
