@@ -5,26 +5,35 @@
 
 namespace enduring::h5 {
 
+std::recursive_mutex& library_mutex() {
+  static std::recursive_mutex m;
+  return m;
+}
+
 namespace {
 
 void check(herr_t status, const std::string& what) {
+  const LibraryLock lock;
   if (status < 0)
     throw Error("HDF5: " + what + " failed");
 }
 
 hid_t check_id(hid_t id, const std::string& what) {
+  const LibraryLock lock;
   if (id < 0)
     throw Error("HDF5: " + what + " failed");
   return id;
 }
 
 Handle make_space(const Shape& shape) {
+  const LibraryLock lock;
   return {check_id(H5Screate_simple(static_cast<int>(shape.size()), shape.data(), nullptr),
                    "dataspace"),
           H5Sclose};
 }
 
 hsize_t product(const Shape& s) {
+  const LibraryLock lock;
   hsize_t n = 1;
   for (auto d : s)
     n *= d;
@@ -33,17 +42,20 @@ hsize_t product(const Shape& s) {
 
 // Creates intermediate groups as needed.
 Handle link_create_plist() {
+  const LibraryLock lock;
   Handle lcpl{check_id(H5Pcreate(H5P_LINK_CREATE), "link plist"), H5Pclose};
   check(H5Pset_create_intermediate_group(lcpl.id(), 1), "intermediate groups");
   return lcpl;
 }
 
 void delete_attr_if_present(hid_t obj, const std::string& name) {
+  const LibraryLock lock;
   if (H5Aexists(obj, name.c_str()) > 0)
     check(H5Adelete(obj, name.c_str()), "delete attribute " + name);
 }
 
 Handle open_attr(hid_t obj, const std::string& name) {
+  const LibraryLock lock;
   if (H5Aexists(obj, name.c_str()) <= 0)
     throw Error("HDF5: attribute '" + name + "' is missing");
   return {check_id(H5Aopen(obj, name.c_str(), H5P_DEFAULT), "open attribute " + name), H5Aclose};
@@ -52,12 +64,14 @@ Handle open_attr(hid_t obj, const std::string& name) {
 } // namespace
 
 void quiet_errors() {
+  const LibraryLock lock;
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
 }
 
 // ---------------------------------------------------------------- Series
 Series::Series(Handle dataset, Shape row_shape, hid_t /*type*/)
     : dataset_(std::move(dataset)), row_shape_(std::move(row_shape)) {
+  const LibraryLock lock;
   Handle space{check_id(H5Dget_space(dataset_.id()), "series space"), H5Sclose};
   Shape dims(row_shape_.size() + 1);
   H5Sget_simple_extent_dims(space.id(), dims.data(), nullptr);
@@ -65,10 +79,12 @@ Series::Series(Handle dataset, Shape row_shape, hid_t /*type*/)
 }
 
 std::size_t Series::row_size() const {
+  const LibraryLock lock;
   return static_cast<std::size_t>(product(row_shape_));
 }
 
 void Series::append_raw(const void* row, hid_t memtype) {
+  const LibraryLock lock;
   Shape dims{rows_ + 1};
   dims.insert(dims.end(), row_shape_.begin(), row_shape_.end());
   check(H5Dset_extent(dataset_.id(), dims.data()), "extend series");
@@ -86,6 +102,7 @@ void Series::append_raw(const void* row, hid_t memtype) {
 }
 
 void Series::truncate(hsize_t rows) {
+  const LibraryLock lock;
   if (rows >= rows_)
     return;
   Shape dims{rows};
@@ -96,11 +113,13 @@ void Series::truncate(hsize_t rows) {
 
 // ---------------------------------------------------------------- Location
 void Location::remove(const std::string& path) const {
+  const LibraryLock lock;
   if (has(path))
     check(H5Ldelete(id(), path.c_str(), H5P_DEFAULT), "remove " + path);
 }
 
 bool Location::has(const std::string& path) const {
+  const LibraryLock lock;
   // Check each prefix so that a missing parent is not an error.
   std::size_t pos = 0;
   while (true) {
@@ -114,6 +133,7 @@ bool Location::has(const std::string& path) const {
 }
 
 Location Location::group(const std::string& path) const {
+  const LibraryLock lock;
   if (has(path))
     return open_group(path);
   Handle lcpl = link_create_plist();
@@ -124,6 +144,7 @@ Location Location::group(const std::string& path) const {
 }
 
 Location Location::open_group(const std::string& path) const {
+  const LibraryLock lock;
   if (!has(path))
     throw Error("HDF5: group '" + path + "' is missing");
   return Location(
@@ -132,6 +153,7 @@ Location Location::open_group(const std::string& path) const {
 
 void Location::write_raw(const std::string& name, const void* data, std::size_t n,
                          const Shape& shape, hid_t type) const {
+  const LibraryLock lock;
   if (product(shape) != n)
     throw Error("HDF5: dataset '" + name + "': shape does not match data size");
   if (has(name))
@@ -147,6 +169,7 @@ void Location::write_raw(const std::string& name, const void* data, std::size_t 
 }
 
 Shape Location::dataset_shape(const std::string& name) const {
+  const LibraryLock lock;
   if (!has(name))
     throw Error("HDF5: dataset '" + name + "' is missing");
   Handle ds{check_id(H5Dopen2(id(), name.c_str(), H5P_DEFAULT), "open dataset " + name), H5Dclose};
@@ -158,6 +181,7 @@ Shape Location::dataset_shape(const std::string& name) const {
 }
 
 void Location::read_raw(const std::string& name, void* data, hid_t type) const {
+  const LibraryLock lock;
   Handle ds{check_id(H5Dopen2(id(), name.c_str(), H5P_DEFAULT), "open dataset " + name), H5Dclose};
   Handle space{check_id(H5Dget_space(ds.id()), "dataset space"), H5Sclose};
   if (H5Sget_simple_extent_npoints(space.id()) == 0)
@@ -167,6 +191,7 @@ void Location::read_raw(const std::string& name, void* data, hid_t type) const {
 
 Series Location::series(const std::string& name, const Shape& row_shape, hid_t type,
                         hsize_t chunk_rows) const {
+  const LibraryLock lock;
   if (has(name))
     throw Error("HDF5: series '" + name + "' exists already");
   Shape dims{0}, maxdims{H5S_UNLIMITED}, chunk{chunk_rows};
@@ -190,6 +215,7 @@ Series Location::series(const std::string& name, const Shape& row_shape, hid_t t
 }
 
 Series Location::reopen_series(const std::string& name) const {
+  const LibraryLock lock;
   Shape s = dataset_shape(name);
   Handle ds{check_id(H5Dopen2(id(), name.c_str(), H5P_DEFAULT), "open series " + name), H5Dclose};
   Shape row(s.begin() + 1, s.end());
@@ -197,6 +223,7 @@ Series Location::reopen_series(const std::string& name) const {
 }
 
 void Location::attr(const std::string& name, double v) const {
+  const LibraryLock lock;
   delete_attr_if_present(id(), name);
   Handle space{check_id(H5Screate(H5S_SCALAR), "scalar space"), H5Sclose};
   Handle a{check_id(H5Acreate2(id(), name.c_str(), H5T_NATIVE_DOUBLE, space.id(), H5P_DEFAULT,
@@ -207,6 +234,7 @@ void Location::attr(const std::string& name, double v) const {
 }
 
 void Location::attr(const std::string& name, std::int64_t v) const {
+  const LibraryLock lock;
   delete_attr_if_present(id(), name);
   Handle space{check_id(H5Screate(H5S_SCALAR), "scalar space"), H5Sclose};
   Handle a{check_id(H5Acreate2(id(), name.c_str(), H5T_NATIVE_INT64, space.id(), H5P_DEFAULT,
@@ -217,6 +245,7 @@ void Location::attr(const std::string& name, std::int64_t v) const {
 }
 
 void Location::attr(const std::string& name, const std::string& v) const {
+  const LibraryLock lock;
   delete_attr_if_present(id(), name);
   Handle type{check_id(H5Tcopy(H5T_C_S1), "string type"), H5Tclose};
   check(H5Tset_size(type.id(), v.size() + 1), "string size"); // room for the terminator
@@ -229,6 +258,7 @@ void Location::attr(const std::string& name, const std::string& v) const {
 }
 
 void Location::attr(const std::string& name, const std::vector<double>& v) const {
+  const LibraryLock lock;
   delete_attr_if_present(id(), name);
   // An empty vector is a null dataspace (a simple one of extent 0 cannot hold an attribute).
   Handle space = v.empty() ? Handle{check_id(H5Screate(H5S_NULL), "null space"), H5Sclose}
@@ -242,10 +272,12 @@ void Location::attr(const std::string& name, const std::vector<double>& v) const
 }
 
 bool Location::has_attr(const std::string& name) const {
+  const LibraryLock lock;
   return H5Aexists(id(), name.c_str()) > 0;
 }
 
 double Location::attr_double(const std::string& name) const {
+  const LibraryLock lock;
   Handle a = open_attr(id(), name);
   double v = 0;
   check(H5Aread(a.id(), H5T_NATIVE_DOUBLE, &v), "read attribute " + name);
@@ -253,6 +285,7 @@ double Location::attr_double(const std::string& name) const {
 }
 
 std::int64_t Location::attr_int(const std::string& name) const {
+  const LibraryLock lock;
   Handle a = open_attr(id(), name);
   std::int64_t v = 0;
   check(H5Aread(a.id(), H5T_NATIVE_INT64, &v), "read attribute " + name);
@@ -260,6 +293,7 @@ std::int64_t Location::attr_int(const std::string& name) const {
 }
 
 std::string Location::attr_string(const std::string& name) const {
+  const LibraryLock lock;
   Handle a = open_attr(id(), name);
   Handle type{check_id(H5Aget_type(a.id()), "attribute type"), H5Tclose};
   std::size_t n = H5Tget_size(type.id());
@@ -273,6 +307,7 @@ std::string Location::attr_string(const std::string& name) const {
 }
 
 std::vector<double> Location::attr_vector(const std::string& name) const {
+  const LibraryLock lock;
   Handle a = open_attr(id(), name);
   Handle space{check_id(H5Aget_space(a.id()), "attribute space"), H5Sclose};
   std::vector<double> v(static_cast<std::size_t>(H5Sget_simple_extent_npoints(space.id())));
@@ -284,6 +319,7 @@ std::vector<double> Location::attr_vector(const std::string& name) const {
 // ---------------------------------------------------------------- File
 namespace {
 Handle file_access_plist() {
+  const LibraryLock lock;
   Handle fapl{check_id(H5Pcreate(H5P_FILE_ACCESS), "file access plist"), H5Pclose};
   // The newest format keeps appends cheap and lets readers open the file while it grows.
   check(H5Pset_libver_bounds(fapl.id(), H5F_LIBVER_LATEST, H5F_LIBVER_LATEST), "libver");
@@ -295,6 +331,7 @@ Handle file_access_plist() {
 } // namespace
 
 File File::create(const std::string& path) {
+  const LibraryLock lock;
   quiet_errors();
   File f;
   f.path_ = path;
@@ -310,6 +347,7 @@ File File::create(const std::string& path) {
 }
 
 File File::reopen_part(const std::string& path) {
+  const LibraryLock lock;
   quiet_errors();
   File f;
   f.path_ = path;
@@ -324,6 +362,7 @@ File File::reopen_part(const std::string& path) {
 }
 
 File File::open_read(const std::string& path) {
+  const LibraryLock lock;
   quiet_errors();
   File f;
   f.path_ = path;
@@ -339,11 +378,13 @@ File File::open_read(const std::string& path) {
 File::~File() = default;
 
 void File::flush() const {
+  const LibraryLock lock;
   if (handle_.valid())
     check(H5Fflush(id(), H5F_SCOPE_LOCAL), "flush");
 }
 
 void File::commit() {
+  const LibraryLock lock;
   if (!writing_)
     return;
   flush();

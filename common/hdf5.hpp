@@ -6,6 +6,8 @@
 
 #include <hdf5.h>
 
+#include <mutex>
+
 #include <cstdint>
 #include <stdexcept>
 #include <string>
@@ -25,6 +27,19 @@ public:
 using Shape = std::vector<hsize_t>;
 
 /// Owns one hid_t and closes it with the matching H5?close.
+/// The HDF5 library of Debian's openmpi build is not thread-safe (H5_HAVE_THREADSAFE unset), and
+/// `enduring validate --jobs N` runs cases in threads of one process that read and write run
+/// files at the same time: every call into the library in this wrapper holds this process-wide
+/// recursive mutex (a nested call of the wrapper takes it again), and so does closing a handle.
+/// Code outside common/hdf5 must not call the HDF5 C API directly.
+std::recursive_mutex& library_mutex();
+struct LibraryLock {
+  LibraryLock() { library_mutex().lock(); }
+  ~LibraryLock() { library_mutex().unlock(); }
+  LibraryLock(const LibraryLock&) = delete;
+  LibraryLock& operator=(const LibraryLock&) = delete;
+};
+
 class Handle {
 public:
   using Closer = herr_t (*)(hid_t);
@@ -45,8 +60,10 @@ public:
   hid_t id() const { return id_; }
   bool valid() const { return id_ >= 0; }
   void reset() {
-    if (id_ >= 0 && closer_)
+    if (id_ >= 0 && closer_) {
+      const LibraryLock lock;
       closer_(id_);
+    }
     id_ = -1;
   }
 

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 #include <random>
+#include <thread>
 
 using namespace enduring;
 namespace fs = std::filesystem;
@@ -87,6 +88,45 @@ TEST(Hdf5, WholeSeriesWriterMatchesAppendingWriter) {
   const auto out = read_stress_series(h5::File::open_read(path));
   for (std::size_t i = 0; i < in.size(); ++i)
     EXPECT_EQ(out[i].contact, in[i].contact);
+}
+
+TEST(Hdf5, ThreadsWritingAndReadingFilesAtOnceGetTheirOwnData) {
+  // `enduring validate --jobs 2` runs two cases in threads of one process, and Debian's HDF5
+  // is not thread-safe: the wrapper serializes every library call (common/hdf5.hpp). Two
+  // threads each write 40 files (a series appended row by row, a dataset, attributes) and read
+  // every one back while the other does the same; each must get exactly its own numbers. The
+  // paper tier's first run with both cases reading at once died with SIGSEGV before this lock.
+  auto worker = [](int id, int* failures) {
+    for (int k = 0; k < 40; ++k) {
+      const std::string path =
+          temp_path("thread" + std::to_string(id) + "_" + std::to_string(k) + ".h5");
+      {
+        h5::File f = h5::File::create(path);
+        h5::Series s = f.series("x", {3});
+        for (int r = 0; r < 50; ++r) {
+          const double row[3] = {double(id), double(k), double(r)};
+          s.append(row);
+        }
+        f.write("y", std::vector<double>(200, 1000.0 * id + k));
+        f.attr("id", std::int64_t(id));
+        f.commit();
+      }
+      const h5::File g = h5::File::open_read(path);
+      const std::vector<double> x = g.read<double>("x"), y = g.read<double>("y");
+      bool ok = x.size() == 150 && y.size() == 200 && g.attr_int("id") == id;
+      for (std::size_t i = 0; ok && i < x.size(); i += 3)
+        ok = x[i] == id && x[i + 1] == k && x[i + 2] == double(i / 3);
+      for (std::size_t i = 0; ok && i < y.size(); ++i)
+        ok = y[i] == 1000.0 * id + k;
+      *failures += ok ? 0 : 1;
+    }
+  };
+  int fa = 0, fb = 0;
+  std::thread a(worker, 0, &fa), b(worker, 1, &fb);
+  a.join();
+  b.join();
+  EXPECT_EQ(fa, 0);
+  EXPECT_EQ(fb, 0);
 }
 
 TEST(Hdf5, AgePartitionAndTotalsRoundTrip) {
