@@ -68,6 +68,7 @@ public:
   /// Thread t owns particles [first(t), first(t + 1)).
   unsigned threads() const { return unsigned(pools_.size()); }
   std::size_t first(unsigned t) const { return ranges_[t]; }
+  const std::size_t* ranges_data() const { return ranges_.data(); } ///< first(0 .. threads)
 
   bool in_contact(std::size_t k) const { return slots_[k] >= 0; }
   /// Pair k's slot in its thread's pool, or -1 if the pair is not in contact.

@@ -160,6 +160,9 @@ void Simulation::allocate_buffers() {
   zero.f = zero.t = Vec3::Zero();
   zero.pad0 = zero.pad1 = 0.0;
   acc_.assign(config_.threads, std::vector<kernel::Acc>(n, zero));
+  acc_ptr_.clear();
+  for (std::vector<kernel::Acc>& a : acc_)
+    acc_ptr_.push_back(a.data());
   tallies_.resize(config_.threads);
   partial_.resize(config_.threads);
   events_.resize(config_.threads);
@@ -265,7 +268,6 @@ void Simulation::kick_drift() {
     system_.box.set_strain(strain());
   }
   const double baro_den = 1.0 / (1.0 + h * ez), baro_num = 1.0 - h * ez;
-  const std::size_t n = system_.size();
   const unsigned nt = config_.threads;
   // A pending kick never meets the barostat (step() syncs first).
   const bool pending = kick_pending_ && !baro;
@@ -282,11 +284,15 @@ void Simulation::kick_drift() {
     Vec3* position = system_.position.data();
     Vec3* displacement = peculiar_displacement_.data();
     const double* mass = system_.mass.data();
+    // The other threads' force buffers and the thread ranges, out of the loop.
+    kernel::Acc* const* bufs = acc_ptr_.data();
+    const std::size_t* firsts = table_.ranges_data();
     // Locals (not references into the closure or the box), so that the stores cannot force
     // reloads.
     const Box box = system_.box;
     const double h_ = h, dt_ = dt, rate0_ = rate0, rate1_ = rate1, dg_ = dg, ez_ = ez,
                  lambda_ = lambda, num_ = baro_num, den_ = baro_den;
+    const std::size_t n = system_.size();
     const std::size_t end = ThreadPool::begin(n, t + 1, nt);
     for (std::size_t i = ThreadPool::begin(n, t, nt); i < end; ++i) {
       kernel::Hot& e = hot[i];
@@ -294,10 +300,11 @@ void Simulation::kick_drift() {
       const double hm = h_ * e.inv_mass, hi = h_ * e.inv_inertia;
       if constexpr (Kick) {
         // kick(), the same arithmetic, without the store to System.
-        for (unsigned s = 1; s < nt && table_.first(s) <= i; ++s) {
-          acc[i].f += acc_[s][i].f;
-          acc[i].t += acc_[s][i].t;
-          acc_[s][i].f = acc_[s][i].t = Vec3::Zero();
+        for (unsigned s = 1; s < nt && firsts[s] <= i; ++s) {
+          kernel::Acc& o = bufs[s][i];
+          acc[i].f += o.f;
+          acc[i].t += o.t;
+          o.f = o.t = Vec3::Zero();
         }
         const Vec3 half = e.u;
         u = half + hm * acc[i].f;
@@ -379,7 +386,6 @@ void Simulation::kick() {
   const double h = 0.5 * config_.dt;
   const double rate = shear_rate();
   kernel::Acc* acc = acc_[0].data();
-  const std::size_t n = system_.size();
   const unsigned nt = config_.threads;
   const double ez = strain_rate_z_;
   const bool baro = config_.barostat.enabled;
@@ -391,14 +397,18 @@ void Simulation::kick() {
     Vec3* velocity = system_.velocity.data();
     Vec3* spin = system_.spin.data();
     const double* mass = system_.mass.data();
+    kernel::Acc* const* bufs = acc_ptr_.data();
+    const std::size_t* firsts = table_.ranges_data();
     // Locals, so that the stores cannot force reloads.
     const double h_ = h, rate_ = rate, ez_ = ez, num_ = baro_num, den_ = baro_den;
+    const std::size_t n = system_.size();
     const std::size_t end = ThreadPool::begin(n, t + 1, nt);
     for (std::size_t i = ThreadPool::begin(n, t, nt); i < end; ++i) {
-      for (unsigned s = 1; s < nt && table_.first(s) <= i; ++s) {
-        acc[i].f += acc_[s][i].f;
-        acc[i].t += acc_[s][i].t;
-        acc_[s][i].f = acc_[s][i].t = Vec3::Zero();
+      for (unsigned s = 1; s < nt && firsts[s] <= i; ++s) {
+        kernel::Acc& o = bufs[s][i];
+        acc[i].f += o.f;
+        acc[i].t += o.t;
+        o.f = o.t = Vec3::Zero();
       }
       const Vec3 fi = acc[i].f;
       const double hm = h_ * hot[i].inv_mass, m = mass[i];
@@ -827,21 +837,23 @@ std::optional<ContactState> Simulation::contact_state(std::size_t i, std::size_t
 
 ContactSample Simulation::last_sample(std::size_t i, std::size_t j, const StoredContact& stored,
                                       const Vec3* ft) const {
-  const ContactState st = full_state(i, j, stored, ft);
+  // full_state()'s arithmetic, with |branch| taken once (every contact of a sample comes here).
   ContactSample c;
   c.i = i;
   c.j = j;
-  c.birth_time = st.birth_time;
-  c.branch = st.branch; // the minimum image at the last force evaluation
+  c.birth_time = stored.birth_time;
+  c.branch = stored.branch; // the minimum image at the last force evaluation
   const double r = c.branch.norm();
   c.normal = c.branch / r;
   c.overlap = system_.radius[i] + system_.radius[j] - r;
-  c.fn_spring = st.fn_spring;
-  c.fn_dashpot = st.fn_dashpot;
-  c.fn_total = st.fn_total;
-  c.tangential = st.ft;
-  c.spring = st.spring;
-  c.force = -st.fn_total * c.normal + st.ft;
+  const double inv_rpair = 0.5 * (hot_[i].inv_radius + hot_[j].inv_radius);
+  c.fn_spring = normal_.with_inverse_radius(c.overlap, 0.0, inv_rpair).spring;
+  c.fn_dashpot = stored.fn_dashpot;
+  c.fn_total = normal_.total(c.fn_spring, c.fn_dashpot);
+  c.tangential =
+      ft ? *ft : Vec3(config_.contact.kt_ratio * config_.contact.kn * inv_rpair * stored.spring);
+  c.spring = stored.spring;
+  c.force = -c.fn_total * c.normal + c.tangential;
   return c;
 }
 

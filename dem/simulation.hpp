@@ -52,12 +52,13 @@
 // arithmetic). On x86-64 processors with AVX2 and FMA these run in copies compiled for them (chosen
 // at start-up with __builtin_cpu_supports; bitwise reproducible on a given machine; the portable
 // path agrees to round-off, tests/dem Kernel.*). With n threads the pairs are split into n
-// contiguous ranges of i of about equal pair counts; each thread writes forces and torques into its
-// own buffer, and the buffers are summed in thread order, so a run is bitwise reproducible for a
-// given thread count (and continues bit-identically from a Checkpoint). Events are collected per
-// thread and delivered in order of (i, j), which does not depend on the thread count. The full
-// contact moment and the elastic energies are summed from the stored contacts when observables()
-// asks; the loop sums only the xz and zz moments the ledger and the barostat need every step.
+// contiguous ranges of i of about equal pair counts (the particle passes into n equal ranges);
+// each thread writes forces and torques into its own buffer, and the buffers are summed in thread
+// order, so a run is bitwise reproducible for a given thread count (and continues bit-identically
+// from a Checkpoint). Events are collected per thread and delivered in order of (i, j), which
+// does not depend on the thread count. The full contact moment and the elastic energies are
+// summed from the stored contacts when observables() asks; the loop sums only the xz and zz
+// moments the ledger and the barostat need every step.
 //
 // Torques use the contact point at the middle of the overlap, arm R_a - Delta/2 from a and
 // R_b - Delta/2 from b: both particles see the force at the same point, so the total (orbital
@@ -257,6 +258,7 @@ private:
   bool kick_pending_ = false;
   double strain_rate_z_ = 0.0;                ///< the barostat's eps_dot_z during the current step
   std::vector<std::vector<kernel::Acc>> acc_; ///< forces and torques per thread; [0]: the sum
+  std::vector<kernel::Acc*> acc_ptr_;         ///< acc_[t].data()
   std::vector<Tally> tallies_;
   std::vector<std::vector<Event>> events_;
   std::vector<kernel::Hot> hot_;

@@ -52,32 +52,28 @@ void add_outer(double* p, const Vec3& a, const Vec3& b) {
       p[3 * r + c] += a[r] * b[c];
 }
 
-/// Bin of x in a presentation histogram, or size() if outside [lo, hi).
-std::size_t bin_index(const Histogram& h, double x) {
-  if (!(x >= h.lo()) || !(x < h.hi()))
-    return h.size();
-  const double f = h.scale() == Histogram::Scale::linear
-                       ? (x - h.lo()) / (h.hi() - h.lo())
-                       : std::log(x / h.lo()) / std::log(h.hi() / h.lo());
-  return std::min(h.size() - 1, static_cast<std::size_t>(f * double(h.size())));
-}
-
 double overlap(double a0, double a1, double b0, double b1) {
   return std::max(0.0, std::min(a1, b1) - std::max(a0, b0));
 }
 
 /// Adds weight w spread uniformly over [a, a + r) to the histogram counts at base (r = 0: all
 /// of it to the bin of a). Returns the part that fell into [0, young).
-double add_uniform(double* base, const Histogram& h, double a, double r, double young = 0.0) {
+double add_uniform(double* base, const Binning& h, double a, double r, double young = 0.0) {
+  const std::size_t n = h.bins();
   if (!(r > 0.0)) {
-    if (const std::size_t i = bin_index(h, a); i < h.size())
+    if (const std::size_t i = h.bin(a); i < n)
       base[i] += 1.0;
     return a < young ? 1.0 : 0.0;
   }
-  std::size_t i = a < h.lo() ? (a + r > h.lo() ? 0 : h.size()) : bin_index(h, a);
-  for (; i < h.size() && h.edge(i) < a + r; ++i)
-    base[i] += overlap(h.edge(i), h.edge(i + 1), a, a + r) / r;
+  std::size_t i = a < h.lo ? (a + r > h.lo ? 0 : n) : h.bin(a);
+  for (; i < n && h.edge[i] < a + r; ++i)
+    base[i] += overlap(h.edge[i], h.edge[i + 1], a, a + r) / r;
   return overlap(0.0, young, a, a + r) / r;
+}
+
+/// The first bin whose upper edge is above x (bins below it do not meet [x, ...)).
+std::size_t first_above(const Binning& h, double x) {
+  return std::size_t(std::upper_bound(h.edge.begin() + 1, h.edge.end(), x) - h.edge.begin() - 1);
 }
 
 /// Cumulative distribution of the triangular density on (L - r, L + r) at x.
@@ -91,18 +87,15 @@ double triangle_cdf(double L, double r, double x) {
 }
 
 /// Adds one count spread triangularly over (L - r, L + r) (r = 0: to the bin of L).
-void add_triangle(double* base, const Histogram& h, double L, double r) {
+void add_triangle(double* base, const Binning& h, double L, double r) {
   if (!(r > 0.0)) {
-    if (const std::size_t i = bin_index(h, L); i < h.size())
+    if (const std::size_t i = h.bin(L); i < h.bins())
       base[i] += 1.0;
     return;
   }
-  for (std::size_t i = 0; i < h.size(); ++i) {
-    if (h.edge(i) >= L + r)
-      break;
-    if (h.edge(i + 1) > L - r)
-      base[i] += triangle_cdf(L, r, h.edge(i + 1)) - triangle_cdf(L, r, h.edge(i));
-  }
+  // The bins with edge(i + 1) <= L - r, which get nothing, skipped.
+  for (std::size_t i = first_above(h, L - r); i < h.bins() && h.edge[i] < L + r; ++i)
+    base[i] += triangle_cdf(L, r, h.edge[i + 1]) - triangle_cdf(L, r, h.edge[i]);
 }
 
 void bad(const std::string& key, double v, const std::string& allowed) {
@@ -138,6 +131,20 @@ void AgeStatisticsSettings::validate() const {
     bad("Confidence", confidence, "a probability in (0, 1)");
 }
 
+Binning::Binning(const Histogram& h)
+    : log(h.scale() == Histogram::Scale::log), lo(h.lo()), hi(h.hi()),
+      span(log ? std::log(h.hi() / h.lo()) : h.hi() - h.lo()), edge(h.size() + 1) {
+  for (std::size_t i = 0; i <= h.size(); ++i)
+    edge[i] = h.edge(i);
+}
+
+std::size_t Binning::bin(double x) const {
+  if (!(x >= lo) || !(x < hi))
+    return bins();
+  const double f = log ? std::log(x / lo) / span : (x - lo) / span;
+  return std::min(bins() - 1, static_cast<std::size_t>(f * double(bins())));
+}
+
 std::size_t AgeStatistics::Layout::add(const std::string& name, h5::Shape shape) {
   std::size_t n = 1;
   for (hsize_t d : shape)
@@ -152,7 +159,8 @@ AgeStatistics::AgeStatistics(AgeStatisticsSettings settings)
     : settings_((settings.validate(), std::move(settings))),
       log_(Histogram::Scale::log, settings_.log_lo, settings_.log_hi,
            std::size_t(settings_.log_bins)),
-      lin_(Histogram::Scale::linear, 0.0, settings_.linear_hi, std::size_t(settings_.linear_bins)) {
+      lin_(Histogram::Scale::linear, 0.0, settings_.linear_hi, std::size_t(settings_.linear_bins)),
+      log_bins_(log_), lin_bins_(lin_) {
   next_ = settings_.window_start;
 }
 
@@ -286,8 +294,8 @@ void AgeStatistics::sample(const ContactSample& c) {
   survivor_births_.push_back(c.birth_time);
   s[o_.sampled] += 1.0;
   const double r = settings_.age_resolution;
-  s[o_.pg_young] += add_uniform(&s[o_.pg_log], log_, age, r, settings_.log_lo);
-  add_uniform(&s[o_.pg_lin], lin_, age, r);
+  s[o_.pg_young] += add_uniform(&s[o_.pg_log], log_bins_, age, r, settings_.log_lo);
+  add_uniform(&s[o_.pg_lin], lin_bins_, age, r);
 
   const std::size_t k = settings_.partition.bin_of(age);
   const Vec3& n = c.normal;
@@ -296,20 +304,36 @@ void AgeStatistics::sample(const ContactSample& c) {
   add_outer(&s[o_.S_dashpot + 9 * k], -(c.fn_total - c.fn_spring) * n, c.branch);
   s[o_.fn + k] += std::abs(c.fn_total);
   add_outer(&s[o_.nn + 9 * k], n, n);
-  const auto& idx = fourth_order_indices();
-  for (std::size_t m = 0; m < idx.size(); ++m)
-    s[o_.nnnn + 15 * k + m] += n[idx[m][0]] * n[idx[m][1]] * n[idx[m][2]] * n[idx[m][3]];
+  // n_a n_b n_c n_d in the order of fourth_order_indices(), each product formed left to right,
+  // ((n_a n_b) n_c) n_d, from shared partial products.
+  {
+    const double x = n.x(), y = n.y(), z = n.z();
+    const double xx = x * x, xy = x * y, xz = x * z, yy = y * y, yz = y * z, zz = z * z;
+    const double xxx = xx * x, xxy = xx * y, xxz = xx * z, xyy = xy * y, xyz = xy * z, xzz = xz * z,
+                 yyy = yy * y, yyz = yy * z, yzz = yz * z, zzz = zz * z;
+    const double q[15] = {xxx * x, xxx * y, xxx * z, xxy * y, xxy * z, xxz * z, xyy * y, xyy * z,
+                          xyz * z, xzz * z, yyy * y, yyy * z, yyz * z, yzz * z, zzz * z};
+    double* nnnn = &s[o_.nnnn + 15 * k];
+    for (int m = 0; m < 15; ++m)
+      nnnn[m] += q[m];
+  }
   for (std::size_t m = 0; m < stress_ages_.size(); ++m)
     if (age >= stress_ages_[m])
       add_outer(&s[o_.S_older + 9 * m], c.force, c.branch);
 
-  // Eq. 9: each contact counted on both particles, at n on i and at -n on j.
+  // Eq. 9: each contact counted on both particles, at n on i and at -n on j (the cells found
+  // once, for the first group that holds the age).
+  std::size_t cell_i = DirectionGrid::cells, cell_j = 0;
   for (std::size_t g = 0; g < settings_.direction_groups.size(); ++g) {
     const AgeGroup& grp = settings_.direction_groups[g];
     if (age >= grp.lo && age < grp.hi) {
+      if (cell_i == DirectionGrid::cells) {
+        cell_i = DirectionGrid::fast_cell(n);
+        cell_j = DirectionGrid::fast_cell(-n);
+      }
       const std::size_t base = o_.dir + g * DirectionGrid::cells;
-      s[base + DirectionGrid::cell(n)] += 1.0;
-      s[base + DirectionGrid::cell(-n)] += 1.0;
+      s[base + cell_i] += 1.0;
+      s[base + cell_j] += 1.0;
       s[o_.dir_n + g] += 2.0;
     }
   }
@@ -347,8 +371,8 @@ void AgeStatistics::add_break(double birth_time, double time) {
   std::vector<double>& s = blocks_[block_of(time)];
   const double life = time - birth_time;
   s[o_.broken] += 1.0;
-  add_triangle(&s[o_.pl_log], log_, life, settings_.age_resolution);
-  add_triangle(&s[o_.pl_lin], lin_, life, settings_.age_resolution);
+  add_triangle(&s[o_.pl_log], log_bins_, life, settings_.age_resolution);
+  add_triangle(&s[o_.pl_lin], lin_bins_, life, settings_.age_resolution);
   s[o_.breaks + settings_.partition.bin_of(life)] += 1.0;
   if (life >= settings_.tail_start)
     s[o_.tail_breaks] += 1.0;
@@ -358,18 +382,19 @@ void AgeStatistics::add_break(double birth_time, double time) {
   // of measured - predicted keeps each contact's two contributions together.
   split_by_block(birth_time, birth_time, time, [&](std::vector<double>& x, double lo, double hi) {
     x[o_.life_sum] += hi - lo;
-    for (std::size_t i = 0; i < log_.size(); ++i)
-      x[o_.life_log + i] += overlap(log_.edge(i), log_.edge(i + 1), lo, hi);
-    for (std::size_t i = 0; i < lin_.size(); ++i)
-      x[o_.life_lin + i] += overlap(lin_.edge(i), lin_.edge(i + 1), lo, hi);
+    // Only the bins that meet [lo, hi) (the others would add +0).
+    const auto add_life = [&](const Binning& h, std::size_t field) {
+      for (std::size_t i = first_above(h, lo); i < h.bins() && h.edge[i] < hi; ++i)
+        x[field + i] += overlap(h.edge[i], h.edge[i + 1], lo, hi);
+    };
+    add_life(log_bins_, o_.life_log);
+    add_life(lin_bins_, o_.life_lin);
     x[o_.life_young] += overlap(0.0, settings_.log_lo, lo, hi);
   });
   add_exposure(birth_time, std::max(t0_, birth_time), time);
 }
 
-void AgeStatistics::split_by_block(
-    double b, double s, double e,
-    const std::function<void(std::vector<double>&, double, double)>& add) {
+template <class Add> void AgeStatistics::split_by_block(double b, double s, double e, Add&& add) {
   if (!(e > s))
     return;
   const double len = (settings_.window_end - settings_.window_start) / settings_.blocks;

@@ -36,7 +36,6 @@
 #include "dem/observers.hpp"
 
 #include <cstddef>
-#include <functional>
 #include <limits>
 #include <string>
 #include <vector>
@@ -102,6 +101,20 @@ struct TailFit {
   double lo = 0.0, hi = 0.0;                    ///< confidence interval of tau_g
   double c_s = 0.0, c_s_lo = 0.0, c_s_hi = 0.0; ///< c_s = tau_g gamma_dot (Eq. 23)
   double samples = 0.0;                         ///< sampled contacts (or breaks) in the tail
+};
+
+/// A presentation binning as the per-contact and per-break paths use it: Histogram's edges
+/// and the log scale's ln(hi / lo), computed once (Histogram::edge calls std::pow), the same
+/// values.
+struct Binning {
+  bool log = false;
+  double lo = 0.0, hi = 1.0, span = 1.0; ///< span: hi - lo, or ln(hi / lo)
+  std::vector<double> edge;              ///< Histogram::edge(0 .. bins)
+  Binning() = default;
+  explicit Binning(const Histogram& h);
+  std::size_t bins() const { return edge.size() - 1; }
+  /// The bin of x, or bins() if outside [lo, hi).
+  std::size_t bin(double x) const;
 };
 
 class AgeStatistics : public ContactObserver {
@@ -194,13 +207,13 @@ private:
   void add_exposure(double b, double s, double e);
   /// Calls add(block sums, age_lo, age_hi) for each piece of [s, e] in one time block (the
   /// first and last blocks extend to -inf and +inf); ages are times minus b.
-  void split_by_block(double b, double s, double e,
-                      const std::function<void(std::vector<double>&, double, double)>& add);
+  template <class Add> void split_by_block(double b, double s, double e, Add&& add);
   std::vector<Dataset> derive(const std::vector<double>& sums) const;
   TailFit fit(std::size_t n_field, std::size_t value_field, bool hazard) const;
 
   AgeStatisticsSettings settings_;
-  Histogram log_, lin_; ///< presentation binnings (edges only; counts live in the blocks)
+  Histogram log_, lin_;         ///< presentation binnings (edges only; counts live in the blocks)
+  Binning log_bins_, lin_bins_; ///< of log_, lin_
   Layout layout_;
   Offsets o_{};
   std::vector<std::vector<double>> blocks_;

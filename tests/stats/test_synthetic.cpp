@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <iostream>
+#include <random>
 
 namespace enduring::dem::stats::test {
 namespace {
@@ -253,6 +254,64 @@ TEST(DirectionMaps, IntegrateToOneOverTheSphere) {
   EXPECT_EQ(nc.value[0], 50.0 * 200.0);
   EXPECT_EQ(nc.value[1], 50.0 * 200.0);
   EXPECT_EQ(nc.value[2], 0.0);
+}
+
+TEST(DirectionMaps, FastCellEqualsCell) {
+  // fast_cell (the statistics' per-contact path, without acos and atan2) must give cell()'s index
+  // for every direction: random unit vectors, and vectors on and within 1e-15 .. 1e-6 (in angle)
+  // of every row and column edge, the poles and the axes, where the rounding inside cell()
+  // decides.
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> g;
+  std::size_t checked = 0, mismatches = 0, without_margin = 0;
+  const auto check = [&](const Vec3& n) {
+    ++checked;
+    without_margin += DirectionGrid::fast_cell(n, 0.0) != DirectionGrid::cell(n);
+    if (DirectionGrid::fast_cell(n) != DirectionGrid::cell(n) && ++mismatches <= 5)
+      ADD_FAILURE() << "n = (" << n.x() << ", " << n.y() << ", " << n.z() << "): fast_cell "
+                    << DirectionGrid::fast_cell(n) << ", cell " << DirectionGrid::cell(n);
+  };
+  for (int k = 0; k < 1000000; ++k)
+    check(Vec3(g(rng), g(rng), g(rng)).normalized());
+  const double offsets[] = {0.0,   1e-15,  -1e-15, 3e-13,   -3e-13, 1e-10, -1e-10,
+                            9e-10, -9e-10, 1.1e-9, -1.1e-9, 1e-6,   -1e-6};
+  std::size_t straddled = 0; // edges whose two sides (at +-1e-6) cell() puts in different cells
+  for (std::size_t r = 0; r <= DirectionGrid::rows; ++r)
+    for (std::size_t c = 0; c <= DirectionGrid::columns; ++c) {
+      // Along a row edge (theta = r dtheta) at a column centre, and along a column edge.
+      const auto at = [](double theta, double phi) {
+        return Vec3(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi),
+                    std::cos(theta));
+      };
+      const double theta_e = double(r) * DirectionGrid::dtheta,
+                   phi_e = double(c) * DirectionGrid::dphi;
+      const double theta_c = DirectionGrid::theta_centre(std::min(r, DirectionGrid::rows - 1)),
+                   phi_c = DirectionGrid::phi_centre(std::min(c, DirectionGrid::columns - 1));
+      for (double o : offsets) {
+        check(at(theta_e + o, phi_c));
+        check(at(theta_c, phi_e + o));
+        check(at(theta_e + o, phi_e + o));
+      }
+      if (r > 0 && r < DirectionGrid::rows && c < DirectionGrid::columns)
+        straddled += DirectionGrid::cell(at(theta_e - 1e-6, phi_c)) !=
+                     DirectionGrid::cell(at(theta_e + 1e-6, phi_c));
+      if (c < DirectionGrid::columns && r < DirectionGrid::rows)
+        straddled += DirectionGrid::cell(at(theta_c, phi_e - 1e-6)) !=
+                     DirectionGrid::cell(at(theta_c, phi_e + 1e-6));
+    }
+  for (const Vec3& n :
+       {Vec3(0, 0, 1), Vec3(0, 0, -1), Vec3(1, 0, 0), Vec3(-1, 0, 0), Vec3(0, 1, 0), Vec3(0, -1, 0),
+        Vec3(1e-300, -1e-300, 1), Vec3(-1e-12, 1e-12, -1), Vec3(0, 0, 1.0000000000000002)})
+    check(n);
+  std::cout << checked << " directions, " << straddled << " edge crossings straddled\n";
+  EXPECT_EQ(mismatches, 0u);
+  // The edge inputs do sit on both sides of every edge (17 row edges x 36 columns, 36 column
+  // edges x 18 rows), so a finder with a misplaced edge would fail above.
+  EXPECT_EQ(straddled, 17u * 36u + 36u * 18u);
+  // Negative control: without the margin (no fall-back to cell() near the edges) the same inputs
+  // do find other cells, so the comparison can fail.
+  std::cout << without_margin << " differ without the margin\n";
+  EXPECT_GT(without_margin, 0u);
 }
 
 TEST(DirectionMaps, RecoverAKnownAnisotropicDistribution) {
