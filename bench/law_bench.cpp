@@ -57,9 +57,11 @@ Mat3 shear(double rate) {
   return L;
 }
 
-// Perturbed, no formation: long-age cohorts keep their ages, so the count stays fixed.
+// Perturbed, no formation: long-age cohorts keep their ages, so the count stays fixed. Second
+// argument 1: with contact dashpots in every cohort (docs/theory.md 3.3a; `enduring fit`'s
+// default), one more 6x6 map and spatial rotation per cohort.
 void BM_LawStep(benchmark::State& bench) {
-  const Law law(bench_law(false));
+  const Law law(bench_law(false, bench.range(1) ? 0.5 : 0.0));
   State s = loaded_state(law, static_cast<int>(bench.range(0)));
   const Mat3 L = shear(1e-3);
   for (auto _ : bench) {
@@ -68,7 +70,7 @@ void BM_LawStep(benchmark::State& bench) {
   }
   bench.counters["cohorts"] = static_cast<double>(s.cohorts.size());
 }
-BENCHMARK(BM_LawStep)->Arg(16)->Arg(64);
+BENCHMARK(BM_LawStep)->Args({16, 0})->Args({64, 0})->Args({64, 1});
 
 // Steady shear from a developed spectrum: formation, merging, the clamp.
 void BM_LawStepSteadyShear(benchmark::State& bench) {
@@ -84,9 +86,10 @@ void BM_LawStepSteadyShear(benchmark::State& bench) {
 }
 BENCHMARK(BM_LawStepSteadyShear);
 
-// The step with the consistent tangent (what a Newton iteration asks for).
+// The step with the consistent tangent (what a Newton iteration asks for); second argument as
+// above.
 void BM_LawStepWithTangent(benchmark::State& bench) {
-  const Law law(bench_law(false));
+  const Law law(bench_law(false, bench.range(1) ? 0.5 : 0.0));
   State s = loaded_state(law, static_cast<int>(bench.range(0)));
   Mat6 tangent;
   for (auto _ : bench) {
@@ -94,30 +97,6 @@ void BM_LawStepWithTangent(benchmark::State& bench) {
     benchmark::DoNotOptimize(tangent.data());
   }
 }
-BENCHMARK(BM_LawStepWithTangent)->Arg(64);
-
-// The same two with contact dashpots (docs/theory.md 3.3a): one more 6x6 map per cohort.
-void BM_LawStepWithDashpots(benchmark::State& bench) {
-  const Law law(bench_law(false, 0.5));
-  State s = loaded_state(law, static_cast<int>(bench.range(0)));
-  const Mat3 L = shear(1e-3);
-  for (auto _ : bench) {
-    law.step(s, L, 1e-3, true);
-    benchmark::DoNotOptimize(s.cohorts.data());
-  }
-  bench.counters["cohorts"] = static_cast<double>(s.cohorts.size());
-}
-BENCHMARK(BM_LawStepWithDashpots)->Arg(64);
-
-void BM_LawStepWithDashpotsAndTangent(benchmark::State& bench) {
-  const Law law(bench_law(false, 0.5));
-  State s = loaded_state(law, static_cast<int>(bench.range(0)));
-  Mat6 tangent;
-  for (auto _ : bench) {
-    law.step(s, shear(1e-3), 1e-3, true, &tangent);
-    benchmark::DoNotOptimize(tangent.data());
-  }
-}
-BENCHMARK(BM_LawStepWithDashpotsAndTangent)->Arg(64);
+BENCHMARK(BM_LawStepWithTangent)->Args({64, 0})->Args({64, 1});
 
 } // namespace
