@@ -21,6 +21,7 @@
 #include "fem/couette_cell.hpp"
 #include "fem/maxwell.hpp"
 #include "fem/viscous_material.hpp"
+#include "tests/fem/bingham_band.hpp"
 #include "tests/fem/mpi_scratch.hpp"
 
 #include <deal.II/base/convergence_table.h>
@@ -114,20 +115,9 @@ TEST(CouetteBand, BinghamBandWidthConvergesToTheClosedForm) {
   // sigma_rtheta = -A / r^2, |gamma| = (A / r^2 - sigma_y) / eta for R_i < r < r_c =
   // sqrt(A / sigma_y), Omega eta = A / 2 (R_i^-2 - r_c^-2) - sigma_y ln(r_c / R_i); the width
   // r_10 - R_i with A / r_10^2 - sigma_y = 0.1 (A / R_i^2 - sigma_y).
-  const double c_s = 0.5, G = 1.0, eta = 0.1, omega = 0.5, Ri = 1.0;
-  MaxwellParameters m;
-  m.shear_modulus = G;
-  m.relaxation = MaxwellParameters::Relaxation::rate;
-  m.c_s = c_s;
-  const auto material = std::make_shared<ViscousMaterial>(std::make_shared<JaumannMaxwell>(m), eta);
-  const double sy = G * c_s / (1 + c_s * c_s);
-  double lo = 1.0, hi = 2.0;
-  for (int i = 0; i < 200; ++i) {
-    const double x = 0.5 * (lo + hi);
-    (sy * (x * x - 1) / 2 - sy * std::log(x) < omega * eta ? lo : hi) = x;
-  }
-  const double x = 0.5 * (lo + hi), A = sy * x * x * Ri * Ri;
-  const double exact = std::sqrt(A / (sy + 0.1 * (A / (Ri * Ri) - sy))) - Ri;
+  const test::BinghamBand band = test::bingham_band();
+  const double exact = band.width;
+  const auto material = band.material;
   std::vector<double> widths;
   dealii::ConvergenceTable table;
   for (unsigned s : {1u, 2u, 4u, 8u}) {

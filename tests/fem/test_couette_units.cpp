@@ -10,6 +10,7 @@
 #include "fem/law_units.hpp"
 #include "fem/maxwell.hpp"
 #include "fem/viscous_material.hpp"
+#include "tests/fem/bingham_band.hpp"
 #include "tests/fem/mpi_scratch.hpp"
 
 #include "common/error.hpp"
@@ -347,33 +348,13 @@ TEST(ViscousMaterial, DashpotInParallelTangentAndLinearTorqueLaw) {
 }
 
 TEST(ViscousMaterial, PlateauLawWithDashpotResolvesAConvergedBand) {
-  // The plateau law (Maxwell, tau = c_s / gamma_eq, Eq. 23): steady stress G c_s / (1 + c_s^2)
-  // at any rate, on which the quasi-static cell stops (RobustSolveUpToTheOnsetOfLocalization).
-  // With the dashpot the flow curve is Bingham's, sigma = sigma_y + eta |gamma|, and the
-  // steady planar Couette flow has a closed form: sigma_rtheta = -A / r^2, a band
-  // R_i < r < r_c = sqrt(A / sigma_y) with |gamma| = (A / r^2 - sigma_y) / eta, rest outside,
-  // and Omega = int |gamma| / r dr over the band fixes A:
-  //   Omega eta = A / 2 (R_i^-2 - r_c^-2) - sigma_y ln(r_c / R_i).
-  // The band width of fem/README.md (|gamma| down to 0.1 of its wall value) is then
-  // r_10 - R_i with A / r_10^2 - sigma_y = 0.1 (A / R_i^2 - sigma_y). The cell runs through
-  // the onset that stops the plain plateau law, and its band width converges to the closed
-  // form under refinement of the wall cells.
-  const double c_s = 0.5, G = 1.0, eta = 0.1, omega = 0.5, Ri = 1.0;
-  MaxwellParameters m;
-  m.shear_modulus = G;
-  m.relaxation = MaxwellParameters::Relaxation::rate;
-  m.c_s = c_s;
-  const auto material = std::make_shared<ViscousMaterial>(std::make_shared<JaumannMaxwell>(m), eta);
-  const double sy = G * c_s / (1 + c_s * c_s);
-  // x = r_c / R_i from Omega eta = sigma_y (x^2 - 1) / 2 - sigma_y ln x (bisection).
-  double lo = 1.0, hi = 2.0;
-  for (int i = 0; i < 200; ++i) {
-    const double x = 0.5 * (lo + hi);
-    (sy * (x * x - 1) / 2 - sy * std::log(x) < omega * eta ? lo : hi) = x;
-  }
-  const double x = 0.5 * (lo + hi), A = sy * x * x * Ri * Ri;
-  const double r10 = std::sqrt(A / (sy + 0.1 * (A / (Ri * Ri) - sy)));
-  const double exact = r10 - Ri;
+  // The plateau law with the dashpot is Bingham's fluid, whose steady planar Couette band has a
+  // closed form (tests/fem/bingham_band.hpp), on which the plain plateau law stops
+  // (RobustSolveUpToTheOnsetOfLocalization). The cell runs through the onset and its band width
+  // converges to the closed form under refinement of the wall cells.
+  const test::BinghamBand band = test::bingham_band();
+  const double x = band.x, A = band.A, exact = band.width;
+  const auto material = band.material;
   std::vector<double> widths;
   for (unsigned refinements : {0u, 1u, 2u}) {
     CellParameters p;
