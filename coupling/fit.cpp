@@ -272,8 +272,8 @@ SteadyInputs inputs_of(const Parameters& p, double rate, const std::vector<Mat6>
   in.rg.resize(K);
   in.rs.resize(K);
   for (std::size_t k = 0; k < K; ++k) {
-    in.rg[k] = k < ns ? p.population_rate[k] : in.gd / p.c_s;
-    in.rs[k] = k < ns ? p.stress_rate[k] : in.gd / p.c_S_value();
+    in.rg[k] = k < ns ? p.population_rate_at(k, in.gd) : in.gd / p.c_s;
+    in.rs[k] = k < ns ? p.stress_rate_at(k, in.gd) : in.gd / p.c_S_value();
   }
   in.G = G;
   return in;
@@ -887,10 +887,17 @@ CalibrationRun read_calibration_run(const std::string& path) {
 Parameters Calibration::parameters_of(const Eigen::VectorXd& th) const {
   Parameters p = parameters;
   const std::size_t ns = short_bins, K = p.bins();
-  const std::size_t n1 = 2 * ns + 3, lin = n1 + ns + 1;
+  const std::size_t n1 = stage1_size(ns), lin = n1 + stage2_rates_size(ns), slope0 = 2 * ns + 3;
+  p.population_rate_slope.clear();
+  p.stress_rate_slope.clear();
   for (std::size_t k = 0; k < ns; ++k) {
     p.population_rate[k] = th(long(k));
     p.stress_rate[k] = th(long(ns + k)) + th(long(n1 + k)); // breaks + unloading
+    if (short_rate_slopes) {
+      p.population_rate_slope.push_back(th(long(slope0 + k)));
+      // breaks + unloading
+      p.stress_rate_slope.push_back(th(long(slope0 + ns + k)) + th(long(n1 + ns + 1 + k)));
+    }
   }
   p.c_s = 1.0 / th(long(2 * ns));
   p.c_S = fit_stress_weissenberg ? 1.0 / th(long(n1 + ns)) : 0.0;
@@ -970,8 +977,9 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
                      "an age at or below the partition's last edge and above 0 (at least one "
                      "short and one long bin): " +
                          part.to_string());
-  // theta = [stage 1: n1 | unloading rates u_k, 1/c_S: nq | g_k, t_r: nlin].
-  const std::size_t ns = K - long_bins, n1 = 2 * ns + 3, nray = 5, nq = ns + 1;
+  // theta = [stage 1: n1 | unloading rates u_k, 1/c_S, their slopes u1_k: nq | g_k, t_r: nlin].
+  const std::size_t ns = K - long_bins, n1 = Calibration::stage1_size(ns), nray = 5,
+                    nq = Calibration::stage2_rates_size(ns);
   const std::size_t lin = n1 + nq, nlin = 2 * K + nray + 1, n = lin + nlin, n2 = nq + nlin;
   const long visc_col = long(2 * K + nray); // the contact viscosity's column (3.3a)
   const std::size_t J = runs.size();
@@ -997,8 +1005,14 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   c.names.push_back("ln nu_1");
   c.names.push_back("beta");
   for (std::size_t k = 0; k < ns; ++k)
+    c.names.push_back("population rate slope " + std::to_string(k));
+  for (std::size_t k = 0; k < ns; ++k)
+    c.names.push_back("stress rate through breaks slope " + std::to_string(k));
+  for (std::size_t k = 0; k < ns; ++k)
     c.names.push_back("unloading rate " + std::to_string(k));
   c.names.push_back("1/c_S");
+  for (std::size_t k = 0; k < ns; ++k)
+    c.names.push_back("unloading rate slope " + std::to_string(k));
   for (std::size_t k = 0; k < K; ++k)
     c.names.push_back("stiffness scale " + std::to_string(k));
   for (std::size_t k = 0; k < K; ++k)
@@ -1014,13 +1028,19 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     gd[j] =
         std::sqrt(runs[j].shear_rate * runs[j].shear_rate + o.shear_rate_min * o.shear_rate_min);
 
-  // ---- stage 1a: short-age breakage and stress-loss rates, weighted means over the runs
-  auto weighted_means = [&](bool stress, std::size_t offset, Residual& res) {
+  // ---- stage 1a: short-age breakage and stress-loss rates per bin, r = r0 + r1 gamma_dot_eq
+  // (weighted LS over the runs, r0 >= 0; one distinct rate, or slopes off: the weighted mean)
+  std::vector<double> distinct = gd;
+  std::sort(distinct.begin(), distinct.end());
+  const bool slopes =
+      o.short_rate_slopes && distinct.back() - distinct.front() > 1e-9 * distinct.back();
+  c.short_rate_slopes = slopes;
+  auto fit_rates = [&](bool stress, std::size_t offset, std::size_t slope_offset, Residual& res) {
     double chi2 = 0.0;
     long dof = 0;
+    std::vector<long> block; // the rows/columns of C1 this quantity fills
     for (std::size_t k = 0; k < ns; ++k) {
-      double sw = 0.0, swx = 0.0;
-      std::vector<std::pair<double, double>> pts;
+      std::vector<std::array<double, 3>> pts; // value, sigma, gamma_dot_eq
       for (std::size_t j = 0; j < J; ++j) {
         const CalibrationRun& r = runs[j];
         double v = stress ? r.stress_rate[k] : r.hazard[k];
@@ -1032,11 +1052,9 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
         }
         if (!usable(v, s))
           continue;
-        pts.push_back({v, s});
-        sw += 1.0 / (s * s);
-        swx += v / (s * s);
+        pts.push_back({v, s, gd[j]});
       }
-      const long i = long(offset + k);
+      const long i = long(offset + k), is = long(slope_offset + k);
       if (pts.empty()) {
         if (stress && o.fit_unloading) {
           c.notes.push_back("bin " + std::to_string(k) +
@@ -1044,9 +1062,15 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
                             "carries the stress loss)");
           c.at_bound[std::size_t(i)] = true;
         } else if (stress) {
-          theta(i) = theta(long(k));
-          C1(i, i) = C1(long(k), long(k));
-          C1(i, long(k)) = C1(long(k), i) = C1(long(k), long(k));
+          // The population rate's values and covariance (identical parameters).
+          const std::array<long, 2> to{i, is}, from{long(k), long(2 * ns + 3 + k)};
+          for (std::size_t a = 0; a < 2; ++a) {
+            theta(to[a]) = theta(from[a]);
+            for (std::size_t b = 0; b < 2; ++b) {
+              C1(to[a], to[b]) = C1(from[a], from[b]);
+              C1(to[a], from[b]) = C1(from[b], to[a]) = C1(from[a], from[b]);
+            }
+          }
           c.notes.push_back("bin " + std::to_string(k) +
                             ": no stress-loss rate measured; 1/tau_S = 1/tau_g");
         } else {
@@ -1055,37 +1079,81 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
         }
         continue;
       }
-      const double mean = swx / sw;
-      for (const auto& [v, s] : pts)
-        chi2 += (v - mean) * (v - mean) / (s * s);
-      dof += long(pts.size()) - 1;
+      double sw = 0.0, swg = 0.0, swgg = 0.0, swv = 0.0, swgv = 0.0, glo = pts[0][2], ghi = glo;
+      for (const auto& [v, s, g] : pts) {
+        const double w = 1.0 / (s * s);
+        sw += w;
+        swg += w * g;
+        swgg += w * g * g;
+        swv += w * v;
+        swgv += w * g * v;
+        glo = std::min(glo, g);
+        ghi = std::max(ghi, g);
+      }
+      double r0 = swv / sw, r1 = 0.0;
+      block.push_back(i);
+      if (slopes && ghi - glo > 1e-9 * ghi) {
+        const double det = sw * swgg - swg * swg;
+        r0 = (swgg * swv - swg * swgv) / det;
+        r1 = (sw * swgv - swg * swv) / det;
+        if (r0 > 0.0) {
+          C1(i, i) = swgg / det;
+          C1(is, is) = sw / det;
+          C1(i, is) = C1(is, i) = -swg / det;
+          res.parameters += 2;
+        } else { // r0 = 0 at its bound: r = r1 gamma_dot_eq
+          r0 = 0.0;
+          r1 = swgv / swgg;
+          C1(is, is) = 1.0 / swgg;
+          c.at_bound[std::size_t(i)] = true;
+          res.parameters += 1;
+        }
+        block.push_back(is);
+      } else {
+        C1(i, i) = 1.0 / sw;
+        c.at_bound[std::size_t(i)] = r0 <= 0.0;
+        r0 = std::max(0.0, r0);
+        res.parameters += 1;
+      }
+      theta(i) = r0;
+      theta(is) = r1;
+      for (const auto& [v, s, g] : pts)
+        chi2 += std::pow((v - r0 - r1 * g) / s, 2);
       res.points += pts.size();
-      res.parameters += 1;
-      theta(i) = std::max(0.0, mean);
-      c.at_bound[std::size_t(i)] = mean <= 0.0;
-      C1(i, i) = 1.0 / sw;
     }
     res.chi2 = chi2;
+    dof = long(res.points) - long(res.parameters);
     const double birge = dof > 0 ? std::max(1.0, chi2 / double(dof)) : 1.0;
-    C1.block(long(offset), long(offset), long(ns), long(ns)) *= birge;
+    for (const long a : block)
+      for (const long b : block)
+        C1(a, b) *= birge;
   };
-  Residual res_g{"short-age breakage rates 1/tau_g,k (rate-independent)"};
-  Residual res_s{"short-age stress loss through breaks b_k (pressure-weighted)"};
-  weighted_means(false, 0, res_g);
+  const std::string law_form = slopes ? "r0 + r1 gamma_dot_eq" : "rate-independent";
+  Residual res_g{"short-age breakage rates 1/tau_g,k (" + law_form + ")"};
+  Residual res_s{"short-age stress loss through breaks b_k (pressure-weighted, " + law_form + ")"};
+  const std::size_t slope0 = 2 * ns + 3; // the slopes' block of stage 1
+  fit_rates(false, 0, slope0, res_g);
   if (o.stress_rate_from_population) {
-    C1.block(long(ns), long(ns), long(ns), long(ns)) = C1.block(0, 0, long(ns), long(ns));
-    C1.block(long(ns), 0, long(ns), long(ns)) = C1.block(0, 0, long(ns), long(ns));
-    C1.block(0, long(ns), long(ns), long(ns)) = C1.block(0, 0, long(ns), long(ns));
+    for (const std::size_t from : {std::size_t(0), slope0})
+      for (const std::size_t to : {std::size_t(0), slope0}) {
+        const long f = long(from), t = long(to), d = long(ns);
+        C1.block(f + d, t + d, d, d) = C1.block(f, t, d, d);
+        C1.block(f + d, t, d, d) = C1.block(f, t, d, d);
+        C1.block(f, t + d, d, d) = C1.block(f, t, d, d);
+      }
     for (std::size_t k = 0; k < ns; ++k) {
       theta(long(ns + k)) = theta(long(k));
+      theta(long(slope0 + ns + k)) = theta(long(slope0 + k));
       c.at_bound[ns + k] = c.at_bound[k];
     }
     res_s.quantity += " [not fitted: = 1/tau_g]";
     res_s.fitted = false;
     c.notes.push_back("short-age stress-loss rates set to the breakage rates (Eq. 13)");
   } else {
-    weighted_means(true, ns, res_s);
+    fit_rates(true, ns, slope0 + ns, res_s);
   }
+  if (o.short_rate_slopes && !slopes)
+    c.notes.push_back("one shear rate: short-age rates rate-independent (no slopes fitted)");
 
   // ---- stage 1b: Eq. 23 across bins and runs, 1/tau = x gamma_dot_eq with x = 1/c_s
   {
@@ -1187,6 +1255,9 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
         o.fit_unloading ? std::max(theta(long(k)) - theta(long(ns + k)), 1e-3 * theta(long(k)))
                         : 0.0;
   theta(long(n1 + ns)) = theta(long(2 * ns));
+  for (std::size_t k = 0; k < ns && c.short_rate_slopes && o.fit_unloading; ++k)
+    theta(long(n1 + ns + 1 + k)) =
+        std::max(0.0, theta(long(2 * ns + 3 + k)) - theta(long(3 * ns + 3 + k))); // r1_g - b1
 
   // ---- the law's structure: partition, rates, fabric (counter-rotated to the birth frame)
   Parameters& p = c.parameters;
@@ -1338,19 +1409,28 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
       qfree.push_back(k);
   if (o.fit_stress_weissenberg)
     qfree.push_back(ns);
-  const long nf = long(qfree.size());
-  double rate_scale = 1.0;
   for (std::size_t k = 0; k < ns; ++k)
-    rate_scale = std::max(rate_scale, theta(long(k)));
+    if (o.fit_unloading && c.short_rate_slopes)
+      qfree.push_back(ns + 1 + k); // the unloading slopes u1_k
+  const long nf = long(qfree.size());
+  double rate_scale = 1.0, max_rate = 0.0;
+  for (const auto& r : runs)
+    max_rate = std::max(max_rate, r.shear_rate);
+  for (std::size_t k = 0; k < ns; ++k) // the largest short population rate of the runs
+    rate_scale = std::max(rate_scale, theta(long(k)) + theta(long(2 * ns + 3 + k)) * max_rate);
   // Bounds: u_k in [0, 1e3/width_k] (beyond ~10/width a bin is in local equilibrium, where
   // the spectrum only measures g_k/u_k and q_k/u_k: the cap keeps that flat direction from
-  // drifting to infinity), 1/c_S in [1e-6/c_s, inf).
-  Eigen::VectorXd lower(nf), upper(nf), v(nf); // bounds and the current values
+  // drifting to infinity), 1/c_S in [1e-6/c_s, inf), u1_k in [0, 1e3/(width_k gamma_dot_max)].
+  // scale: each variable's natural size for the finite differences (slopes: rates per rate).
+  Eigen::VectorXd lower(nf), upper(nf), v(nf), scale(nf); // bounds and the current values
   for (long i = 0; i < nf; ++i) {
     const std::size_t q = qfree[std::size_t(i)];
+    const bool slope = q > ns;
+    const std::size_t k = slope ? q - ns - 1 : q;
     v(i) = theta(long(n1 + q));
-    lower(i) = q < ns ? 0.0 : 1e-6 * theta(long(2 * ns));
-    upper(i) = q < ns ? 1e3 / (part.upper(q) - part.lower(q)) : inf;
+    lower(i) = q != ns ? 0.0 : 1e-6 * theta(long(2 * ns));
+    upper(i) = q == ns ? inf : 1e3 / (part.upper(k) - part.lower(k)) / (slope ? max_rate : 1.0);
+    scale(i) = slope ? rate_scale / max_rate : rate_scale;
     v(i) = std::min(v(i), upper(i));
   }
   auto with_q = [&](const Eigen::VectorXd& values) {
@@ -1364,9 +1444,6 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     Eigen::VectorXd b, x, r;
     double chi2 = 0.0;
   };
-  double max_rate = 0.0;
-  for (const auto& r : runs)
-    max_rate = std::max(max_rate, r.shear_rate);
   auto project = [&](const Eigen::VectorXd& th) {
     Projection P;
     design(th, P.A, P.b);
@@ -1406,7 +1483,7 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
           active.push_back(int(j));
       Eigen::MatrixXd Jq(m2, nf);
       for (long i = 0; i < nf; ++i) {
-        const double h = 1e-6 * std::max(v(i), 1e-6 * rate_scale);
+        const double h = 1e-6 * std::max(v(i), 1e-6 * scale(i));
         Eigen::VectorXd w = v;
         w(i) += h;
         Eigen::MatrixXd Ai;
@@ -1437,7 +1514,7 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
         for (std::size_t a = 0; a < F.size(); ++a)
           trial(F[a]) = std::clamp(v(F[a]) + d(long(a)), lower(F[a]), upper(F[a]));
         const double step =
-            ((trial - v).cwiseQuotient((v.cwiseAbs().array() + 1e-6 * rate_scale).matrix()))
+            ((trial - v).cwiseQuotient((v.cwiseAbs().array() + 1e-6 * scale.array()).matrix()))
                 .cwiseAbs()
                 .maxCoeff();
         if (step < 1e-12) {
@@ -1595,6 +1672,16 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     c.break_stress_rate_error.push_back(se(std::size_t(b)));
     c.unloading_rate.push_back(theta(u));
     c.unloading_rate_error.push_back(se(std::size_t(u)));
+    if (c.short_rate_slopes) {
+      c.population_rate_slope_error.push_back(se(2 * ns + 3 + k));
+      const long b1 = long(3 * ns + 3 + k), u1 = long(n1 + ns + 1 + k);
+      c.stress_rate_slope_error.push_back(
+          std::sqrt(std::max(0.0, C(b1, b1) + C(u1, u1) + 2.0 * C(b1, u1))));
+      c.break_stress_rate_slope.push_back(theta(b1));
+      c.break_stress_rate_slope_error.push_back(se(std::size_t(b1)));
+      c.unloading_rate_slope.push_back(theta(u1));
+      c.unloading_rate_slope_error.push_back(se(std::size_t(u1)));
+    }
   }
   for (std::size_t k = 0; k < K; ++k)
     c.stiffness_scale_error.push_back(se(lin + k));
@@ -1815,6 +1902,26 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
         << (c.noise_limited[k] ? "noise-limited" : "")
         << (c.at_bound[lin + k] ? " (g = 0 bound)" : "") << std::right << "\n";
   }
+  if (c.short_rate_slopes) {
+    const auto [lo, hi] = std::minmax_element(c.shear_rates.begin(), c.shear_rates.end());
+    rep << "\n  short-age rates r0 + r1 gamma_dot_eq: slopes r1 and the rates at the slowest and "
+           "fastest run (gamma_dot = "
+        << show(*lo, 3) << ", " << show(*hi, 3) << ")\n  bin  r1 of 1/tau_g      1/tau_g at "
+        << "slowest, fastest   r1 of b_k (breaks)   r1 of u_k (unloading)  1/tau_S at slowest, "
+           "fastest\n";
+    for (std::size_t k = 0; k < ns; ++k) {
+      std::ostringstream a, b, d, u, e;
+      a << show(p.population_rate_slope[k], 4) << "+-" << show(c.population_rate_slope_error[k], 2);
+      b << show(p.population_rate_at(k, *lo), 4) << ", " << show(p.population_rate_at(k, *hi), 4);
+      d << show(c.break_stress_rate_slope[k], 4) << "+-"
+        << show(c.break_stress_rate_slope_error[k], 2);
+      u << show(c.unloading_rate_slope[k], 4) << "+-" << show(c.unloading_rate_slope_error[k], 2);
+      e << show(p.stress_rate_at(k, *lo), 4) << ", " << show(p.stress_rate_at(k, *hi), 4);
+      rep << "  " << std::left << std::setw(5) << k << std::setw(19) << a.str() << std::setw(28)
+          << b.str() << std::setw(21) << d.str() << std::setw(23) << u.str() << e.str()
+          << std::right << "\n";
+    }
+  }
   std::string limited;
   for (std::size_t k = 0; k < K; ++k)
     if (c.noise_limited[k])
@@ -1868,8 +1975,8 @@ Prediction predict(const Calibration& c, double shear_rate) {
     if (!(s > 0.0))
       continue;
     // Rates (u_k, 1/c_S) poorly constrained by the data must not turn negative in the step.
-    const std::size_t q0 = 2 * c.short_bins + 3;
-    if (std::size_t(i) >= q0 && std::size_t(i) <= q0 + c.short_bins)
+    const std::size_t q0 = Calibration::stage1_size(c.short_bins);
+    if (std::size_t(i) >= q0 && std::size_t(i) < q0 + Calibration::stage2_rates_size(c.short_bins))
       s = std::min(s, std::abs(c.theta(i)));
     const double h = 1e-3 * s;
     Eigen::VectorXd tp = c.theta, tm = c.theta;
@@ -1993,6 +2100,16 @@ std::string calibrated_prm(const Calibration& c) {
                             list(c.unloading_rate_error) +
                             (c.fit_unloading ? ")" : "; not fitted)"));
   after("Stress rates", "standard errors: " + list(c.stress_rate_error));
+  if (c.short_rate_slopes) {
+    after("Population rate slopes", "standard errors: " + list(c.population_rate_slope_error));
+    after("Stress rate slopes", "= slopes of the loss through breaks b1 + of the unloading u1: "
+                                "b1 = " +
+                                    list(c.break_stress_rate_slope) + " (+- " +
+                                    list(c.break_stress_rate_slope_error) +
+                                    "), u1 = " + list(c.unloading_rate_slope) + " (+- " +
+                                    list(c.unloading_rate_slope_error) + ")");
+    after("Stress rate slopes", "standard errors: " + list(c.stress_rate_slope_error));
+  }
   after("Long-age Weissenberg number", "standard error " + show(c.c_s_error, 3) + "; " +
                                            show(pct, 3) + "% interval [" + show(c.c_s_lo, 5) +
                                            ", " + show(c.c_s_hi, 5) + "]");

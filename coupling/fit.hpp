@@ -122,6 +122,10 @@ struct CalibrationOptions {
   /// Short-age stress-loss rates: false, the measured 1/tau_S (stress leaving through breaks);
   /// true, 1/tau_S = 1/tau_g (Eq. 13's single relaxation time per age).
   bool stress_rate_from_population = false;
+  /// Short-age rates (population and stress loss through breaks) linear in the shear rate,
+  /// r0 + r1 gamma_dot_eq, fitted per bin across the runs (docs/theory.md 10.1); false, or one
+  /// shear rate: rate-independent (the weighted mean over the runs).
+  bool short_rate_slopes = true;
   /// Short-age stress-loss rate = the rate above + a fitted unloading rate u_k >= 0 (false:
   /// u_k = 0, the closure before the unloading rates).
   bool fit_unloading = true;
@@ -179,14 +183,19 @@ struct Residual {
 struct Calibration {
   Parameters parameters; ///< the calibrated law (validated)
   /// The fitted parameter vector: short population rates, short stress-loss rates through
-  /// breaks b_k, 1/c_s, ln nu_1, beta (stage 1); short unloading rates u_k, 1/c_S, stiffness
-  /// scales g_k, collisional pressure rates q_k, onset ray weights t_r (onset = -sum t_r E_r)
-  /// (stage 2). The law's short stress rates are b_k + u_k.
+  /// breaks b_k (both at rest), 1/c_s, ln nu_1, beta, the slopes of the two short rates in
+  /// gamma_dot_eq (0 when not fitted) (stage 1: stage1_size entries); short unloading rates u_k,
+  /// 1/c_S, their slopes u1_k, stiffness scales g_k, collisional pressure rates q_k, onset ray
+  /// weights t_r (onset = -sum t_r E_r) (stage 2). The law's short stress rates are b_k + u_k.
   std::vector<std::string> names;
   Eigen::VectorXd theta;
   Eigen::MatrixXd covariance; ///< of theta (0 rows/columns: fixed, or at a bound)
   std::vector<bool> at_bound; ///< per theta entry: held at 0 by the non-negativity
   std::size_t short_bins = 0;
+  static std::size_t stage1_size(std::size_t short_bins) { return 4 * short_bins + 3; }
+  /// The stage-2 rates: u_k, 1/c_S, the slopes u1_k of u_k in gamma_dot_eq.
+  static std::size_t stage2_rates_size(std::size_t short_bins) { return 2 * short_bins + 1; }
+  bool short_rate_slopes = false; ///< the short rates have fitted slopes in gamma_dot_eq
   bool fit_unloading = true, fit_stress_weissenberg = true, fit_pressure = true; ///< options
   std::string c_p_source;                ///< CalibrationOptions::c_p_source
   std::size_t iterations = 0;            ///< Levenberg-Marquardt iterations of stage 2
@@ -200,6 +209,11 @@ struct Calibration {
   double viscosity_error = 0.0;                                   ///< eta
   std::vector<double> break_stress_rate, break_stress_rate_error; ///< b_k (measured)
   std::vector<double> unloading_rate, unloading_rate_error;       ///< u_k (fitted)
+  /// Of the short rates' slopes r1 (empty when short_rate_slopes is false); the stress rate's
+  /// slope is the sum of the measured breaks' b1_k and the fitted unloading's u1_k >= 0.
+  std::vector<double> population_rate_slope_error, stress_rate_slope_error;
+  std::vector<double> break_stress_rate_slope, break_stress_rate_slope_error;
+  std::vector<double> unloading_rate_slope, unloading_rate_slope_error;
   double c_s_error = 0.0, c_s_lo = 0.0, c_s_hi = 0.0; ///< interval from the one of 1/c_s
   double c_S_error = 0.0, c_S_lo = 0.0, c_S_hi = 0.0; ///< the same for c_S (0: not fitted)
   double formation_coefficient_error = 0.0, formation_exponent_error = 0.0;

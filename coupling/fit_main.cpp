@@ -14,7 +14,9 @@
 // 10.8), --perturbed-min-age A (the youngest age of the hazard fit, default 1), --viscosity
 // fit|none (the contact dashpots' viscosity, 3.3a; default fit, with G'' fitted too unless
 // --oscillation-loss check is given), --quasi-static-formation on|off (default on: below the
-// slowest run a constant formation per unit strain, docs/theory.md 3.4), --quiet.
+// slowest run a constant formation per unit strain, docs/theory.md 3.4), --short-rates
+// linear|constant (default linear: short-age rates r0 + r1 gamma_dot_eq across the runs,
+// docs/theory.md 10.1), --quiet.
 #include "common/error.hpp"
 #include "common/hdf5.hpp"
 #include "coupling/fit.hpp"
@@ -132,6 +134,11 @@ int fit_main(const std::vector<std::string>& args) {
         if (v != "on" && v != "off")
           throw InputError(a, v, "on or off");
         o.quasistatic_formation = v == "on";
+      } else if (a == "--short-rates") {
+        const std::string v = value();
+        if (v != "linear" && v != "constant")
+          throw InputError(a, v, "linear or constant");
+        o.short_rate_slopes = v == "linear";
       } else if (a == "--quiet")
         quiet = true;
       else if (!a.empty() && a[0] == '-')

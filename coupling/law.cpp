@@ -89,6 +89,15 @@ Vec6 local_stretching(const Mat3& R, const Mat3& D) {
   return v;
 }
 
+/// acc += scale R X R^T for a symmetric X given in Mandel form, acc holding the six spatial
+/// components in Mandel order without the sqrt2 (xx, yy, zz, yz, xz, xy): one 3x3 product and
+/// six dot products, not two full products.
+inline void add_rotated(std::array<double, 6>& acc, const Mat3& R, const Vec6& x, double scale) {
+  const Mat3 T = R * mandel::mat(x);
+  for (int m = 0; m < 6; ++m)
+    acc[std::size_t(m)] += scale * T.row(mandel::row[m]).dot(R.row(mandel::col[m]));
+}
+
 } // namespace
 
 std::string to_string(ObjectiveRate r) {
@@ -165,6 +174,17 @@ void Parameters::validate() const {
           "one finite rate >= 0 per short bin (" + nshort + ")");
   require(stress_rate.size() == ns && finite_nonnegative(stress_rate), "Breakage/Stress rates",
           join(stress_rate), "one finite rate >= 0 per short bin (" + nshort + ")");
+  auto finite = [](const std::vector<double>& v) {
+    return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
+  };
+  require(population_rate_slope.empty() ||
+              (population_rate_slope.size() == ns && finite(population_rate_slope)),
+          "Breakage/Population rate slopes", join(population_rate_slope),
+          "empty (rate-independent) or one finite slope per short bin (" + nshort + ")");
+  require(stress_rate_slope.empty() ||
+              (stress_rate_slope.size() == ns && finite(stress_rate_slope)),
+          "Breakage/Stress rate slopes", join(stress_rate_slope),
+          "empty (rate-independent) or one finite slope per short bin (" + nshort + ")");
   require(std::isfinite(c_s) && c_s > 0.0, "Breakage/Long-age Weissenberg number", show(c_s),
           "a finite number > 0 (Eq. 23)");
   require(std::isfinite(c_S) && c_S >= 0.0, "Breakage/Long-age stress Weissenberg number",
@@ -242,8 +262,10 @@ Parameters Parameters::example() {
 
 bool Parameters::operator==(const Parameters& o) const {
   return partition == o.partition && long_bins == o.long_bins &&
-         population_rate == o.population_rate && stress_rate == o.stress_rate && c_s == o.c_s &&
-         c_S == o.c_S && shear_rate_min == o.shear_rate_min && c_p == o.c_p && c_f == o.c_f &&
+         population_rate == o.population_rate && stress_rate == o.stress_rate &&
+         population_rate_slope == o.population_rate_slope &&
+         stress_rate_slope == o.stress_rate_slope && c_s == o.c_s && c_S == o.c_S &&
+         shear_rate_min == o.shear_rate_min && c_p == o.c_p && c_f == o.c_f &&
          stiffness == o.stiffness && stiffness_scale == o.stiffness_scale &&
          tangential_ratio == o.tangential_ratio && pressure_rate == o.pressure_rate &&
          viscosity == o.viscosity && fabric == o.fabric && formation_rest == o.formation_rest &&
@@ -451,16 +473,18 @@ Law::RateIntegrals Law::integrate_rates(double a0, double a1, double gd, bool pe
   double a = a0;
   for (std::size_t k = first; a < a1 && k < ns; ++k) {
     const double hi = std::min(a1, upper_[k]);
-    r.population += p_.population_rate[k] * (hi - a);
-    r.stress += p_.stress_rate[k] * (hi - a);
+    r.population += p_.population_rate_at(k, gd) * (hi - a);
+    r.stress += p_.stress_rate_at(k, gd) * (hi - a);
+    r.d_population += p_.population_rate_slope_at(k, gd) * (hi - a);
+    r.d_stress += p_.stress_rate_slope_at(k, gd) * (hi - a);
     a = hi;
   }
   if (a < a1) {
     const double length = a1 - a;
     r.population += gd / p_.c_s * length;
     r.stress += gd / p_.c_S_value() * length;
-    r.d_population = length / p_.c_s;
-    r.d_stress = length / p_.c_S_value();
+    r.d_population += length / p_.c_s;
+    r.d_stress += length / p_.c_S_value();
     if (perturbed) {
       const double log_ratio = log1p_small(length / a);
       r.population += p_.c_p * log_ratio;
@@ -575,10 +599,10 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
   // R_mid) R_{n+1}^T — the stretching seen in the mid-step frame, like the springs' loading, so
   // that a superposed rotation turns it exactly — and its tangent n eta M(R_{n+1}) E_k
   // M(R_mid)^T + (dn/dgd) vec(...) (x) dgd/dD.
-  s.viscous.setZero();
+  std::array<double, 6> viscous{};
   auto add_viscous = [&](const Cohort& c, const Mat6& E, const Vec6& local, double dn_dgd,
                          const Mat3& R_mid) {
-    s.viscous += c.n * (c.R * mandel::mat(local) * c.R.transpose());
+    add_rotated(viscous, c.R, local, c.n);
     if (tangent) {
       const Mat6 M = mandel::rotation(c.R);
       *tangent += c.n * M * E * mandel::rotation(R_mid).transpose();
@@ -609,7 +633,7 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     Vec6 viscous_local;
     std::size_t kv = k;
     if (any_viscosity_) {
-      kv = bin_of(c.age + dt);
+      kv = inside && c.age + dt < upper_[k] ? k : bin_of(c.age + dt);
       const double g = p_.stiffness_scale[k];
       viscous_local = inside && kv == k && g > 0.0 ? Vec6((p_.viscosity / g) * load)
                                                    : Vec6(viscous_[kv] * stretching);
@@ -690,6 +714,8 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     }
     s.cohorts.push_back(c);
   }
+  s.viscous << viscous[0], viscous[5], viscous[4], viscous[5], viscous[1], viscous[3], viscous[4],
+      viscous[3], viscous[2];
   s.time += dt;
   merge(s, perturbed);
 }

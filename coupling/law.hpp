@@ -53,7 +53,12 @@ struct Parameters {
   std::size_t long_bins = 9;
   std::vector<double> population_rate; ///< 1/tau_g,k of each short bin [1/time]
   std::vector<double> stress_rate;     ///< 1/tau_S,k of each short bin [1/time]
-  double c_s = 2.0;                    ///< long-age Weissenberg number, tau gamma_dot_eq = c_s
+  /// Per short bin (empty: all 0), the slopes r1 of the short-age rates in the shear rate:
+  /// a short bin's rate at gamma_dot_eq is max(0, r0 + r1 gamma_dot_eq), r0 the rate above
+  /// (its value at rest). Dimensionless (breaks per unit strain; docs/theory.md 3.2).
+  std::vector<double> population_rate_slope;
+  std::vector<double> stress_rate_slope;
+  double c_s = 2.0; ///< long-age Weissenberg number, tau gamma_dot_eq = c_s
   /// Long-age stress Weissenberg number: the long bins lose stress at gamma_dot_eq/c_S (their
   /// contacts unload before they break, docs/theory.md 3.2); 0: c_S = c_s (Eq. 23 for both).
   double c_S = 0.0;
@@ -99,6 +104,23 @@ struct Parameters {
   double pressure_rate_of(std::size_t k) const {
     return pressure_rate.empty() ? 0.0 : pressure_rate[k];
   }
+  /// 1/tau_g,k and 1/tau_S,k of short bin k at gamma_dot_eq: max(0, r0 + r1 gamma_dot_eq).
+  double population_rate_at(std::size_t k, double gamma_dot_eq) const {
+    return short_rate(population_rate, population_rate_slope, k, gamma_dot_eq);
+  }
+  double stress_rate_at(std::size_t k, double gamma_dot_eq) const {
+    return short_rate(stress_rate, stress_rate_slope, k, gamma_dot_eq);
+  }
+  /// Their slopes r1 (0 when none, or where the rate is clamped at 0).
+  double population_rate_slope_at(std::size_t k, double gamma_dot_eq) const {
+    return short_slope(population_rate, population_rate_slope, k, gamma_dot_eq);
+  }
+  double stress_rate_slope_at(std::size_t k, double gamma_dot_eq) const {
+    return short_slope(stress_rate, stress_rate_slope, k, gamma_dot_eq);
+  }
+  bool rate_dependent_short_rates() const {
+    return !population_rate_slope.empty() || !stress_rate_slope.empty();
+  }
   double formation_rate(double gamma_dot_eq) const;
   /// d nu / d gamma_dot_eq (0 at gamma_dot_eq = 0 for beta > 1, as the power law).
   double formation_rate_derivative(double gamma_dot_eq) const;
@@ -109,6 +131,16 @@ struct Parameters {
   static Parameters example();
 
   bool operator==(const Parameters& o) const;
+
+private:
+  static double short_rate(const std::vector<double>& r0, const std::vector<double>& r1,
+                           std::size_t k, double gd) {
+    return r1.empty() ? r0[k] : std::max(0.0, r0[k] + r1[k] * gd);
+  }
+  static double short_slope(const std::vector<double>& r0, const std::vector<double>& r1,
+                            std::size_t k, double gd) {
+    return r1.empty() || r0[k] + r1[k] * gd <= 0.0 ? 0.0 : r1[k];
+  }
 };
 
 /// Contacts born in one age interval. Its stress is stored in the cohort's own frame R (which

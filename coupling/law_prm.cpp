@@ -89,6 +89,8 @@ std::vector<Entry> entries(const Parameters& p) {
       {"Age partition", "Long age bins", std::to_string(p.long_bins)},
       {"Breakage", "Population rates", list(p.population_rate)},
       {"Breakage", "Stress rates", list(p.stress_rate)},
+      {"Breakage", "Population rate slopes", list(p.population_rate_slope)},
+      {"Breakage", "Stress rate slopes", list(p.stress_rate_slope)},
       {"Breakage", "Long-age Weissenberg number", number(p.c_s)},
       {"Breakage", "Long-age stress Weissenberg number", p.c_S > 0.0 ? number(p.c_S) : "c_s"},
       {"Breakage", "Minimum shear rate", number(p.shear_rate_min)},
@@ -136,6 +138,13 @@ void declare(params::Registry& r) {
             "1/tau_g,k of each short bin [1/time], the measured age-dependent breakage rates.");
   r.declare("Stress rates", value("Stress rates"), rates,
             "1/tau_S,k of each short bin [1/time], the measured stress-loss rates.");
+  const Patterns::List slopes(Patterns::Double(), 0, 1000, ",");
+  r.declare("Population rate slopes", value("Population rate slopes"), slopes,
+            "r1_g,k, one per short bin or empty (none) [-]: the population rate of short bin k "
+            "at gamma_dot_eq is max(0, r0 + r1 gamma_dot_eq), r0 its Population rate.");
+  r.declare("Stress rate slopes", value("Stress rate slopes"), slopes,
+            "r1_S,k, one per short bin or empty (none) [-]: the stress rate of short bin k at "
+            "gamma_dot_eq is max(0, r0 + r1 gamma_dot_eq), r0 its Stress rate.");
   r.declare("Long-age Weissenberg number", value("Long-age Weissenberg number"),
             Patterns::Double(0.0), "c_s of Eq. 23, tau gamma_dot_eq = c_s [-], > 0.");
   r.declare("Long-age stress Weissenberg number", value("Long-age stress Weissenberg number"),
@@ -207,6 +216,12 @@ Parameters read(const params::Registry& r, const std::string& prefix) {
   p.long_bins = static_cast<std::size_t>(r.get_integer(base + "Age partition/Long age bins"));
   p.population_rate = parse_list(get("Breakage/Population rates"), "Breakage/Population rates");
   p.stress_rate = parse_list(get("Breakage/Stress rates"), "Breakage/Stress rates");
+  for (auto [key, slope] : {std::pair{"Breakage/Population rate slopes", &p.population_rate_slope},
+                            std::pair{"Breakage/Stress rate slopes", &p.stress_rate_slope}}) {
+    const std::string v = get(key);
+    if (v.find_first_not_of(" \t") != std::string::npos)
+      *slope = parse_list(v, key);
+  }
   p.c_s = real("Breakage/Long-age Weissenberg number");
   {
     const std::string key = "Breakage/Long-age stress Weissenberg number", v = get(key);

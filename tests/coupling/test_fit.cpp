@@ -291,9 +291,12 @@ TEST(Calibration, NoiseFreeDataGiveBackTheLaw) {
   for (std::size_t k = 0; k < p.short_bins(); ++k)
     EXPECT_NEAR(c.unloading_rate[k], truth_unloading()[k], 1e-6 * truth_unloading()[k])
         << "bin " << k;
+  // q_k to 1e-5 of q_0: the least constrained of the fitted parameters (a bin's q_k and its
+  // u_k, u1_k trade against each other; the fit stops at chi2 ~ 1e-15, where they still move by
+  // ~1e-6 relative).
   ASSERT_EQ(q.pressure_rate.size(), p.bins());
   for (std::size_t k = 0; k < p.bins(); ++k)
-    EXPECT_NEAR(q.pressure_rate[k], p.pressure_rate[k], 1e-6 * p.pressure_rate[0]) << "bin " << k;
+    EXPECT_NEAR(q.pressure_rate[k], p.pressure_rate[k], 1e-5 * p.pressure_rate[0]) << "bin " << k;
   EXPECT_NEAR(q.formation_coefficient, p.formation_coefficient, 1e-9 * p.formation_coefficient);
   EXPECT_NEAR(q.formation_exponent, p.formation_exponent, 1e-9);
   for (std::size_t k = 0; k < p.short_bins(); ++k) {
@@ -316,6 +319,59 @@ TEST(Calibration, NoiseFreeDataGiveBackTheLaw) {
   EXPECT_NE(calibrated_prm(c).find("# standard error"), std::string::npos);
   EXPECT_EQ(back.c_S, q.c_S);
   EXPECT_EQ(back.pressure_rate.size(), q.pressure_rate.size());
+}
+
+TEST(Calibration, RateDependentShortRatesAreFittedBack) {
+  // docs/theory.md 3.2, 10.1: a law whose short-age rates grow with the shear rate, r0 + r1
+  // gamma_dot_eq (here 20-40% faster at gd = 2 than at 0.5), gives exact data at three rates; the
+  // fit (slopes on, the default) gives r0, r1 of the population and break rates back to 1e-9 and
+  // the rest to 1e-6, with the spectrum fitted to round-off. Negative control: the same data with
+  // --short-rates constant leave the short-rate residuals far above their errors (chi2/dof > 10)
+  // and the spectrum too (> 1).
+  Parameters p = truth();
+  p.population_rate_slope = {0.5, 10.0, 30.0, 8.0, 2.0, 0.3, 0.1};
+  p.stress_rate_slope = {0.6, 12.0, 25.0, 9.0, 2.5, 0.4, 0.12};
+  const std::vector<CalibrationRun> runs = exact_runs(p);
+  const Calibration c = calibrate(runs);
+  const Parameters& q = c.parameters;
+  ASSERT_TRUE(c.short_rate_slopes);
+  ASSERT_EQ(q.population_rate_slope.size(), p.short_bins());
+  for (std::size_t k = 0; k < p.short_bins(); ++k) {
+    EXPECT_NEAR(q.population_rate[k], p.population_rate[k], 1e-9 * p.population_rate[k]) << k;
+    EXPECT_NEAR(q.population_rate_slope[k], p.population_rate_slope[k],
+                1e-9 * p.population_rate_slope[k])
+        << k;
+    EXPECT_NEAR(q.stress_rate[k], p.stress_rate[k], 1e-6 * p.stress_rate[k]) << k; // b + u
+    EXPECT_NEAR(q.stress_rate_slope[k], p.stress_rate_slope[k], 1e-9 * p.stress_rate_slope[k]) << k;
+    EXPECT_NEAR(c.unloading_rate[k], truth_unloading()[k], 1e-6 * truth_unloading()[k]) << k;
+    EXPECT_GT(c.population_rate_slope_error[k], 0.0) << k;
+  }
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    EXPECT_NEAR(q.stiffness_scale[k], p.stiffness_scale[k], 1e-6 * p.stiffness_scale[k]) << k;
+  EXPECT_NEAR(q.c_S, p.c_S, 1e-6 * p.c_S);
+  EXPECT_LT(c.residuals[4].per_dof(), 1e-10);
+  EXPECT_NE(c.report.find("short-age rates r0 + r1 gamma_dot_eq"), std::string::npos);
+  EXPECT_NE(calibrated_prm(c).find("set Population rate slopes"), std::string::npos);
+  CalibrationOptions constant;
+  constant.short_rate_slopes = false;
+  const Calibration plain = calibrate(runs, constant);
+  EXPECT_FALSE(plain.short_rate_slopes);
+  EXPECT_TRUE(plain.parameters.population_rate_slope.empty());
+  std::printf("rate-dependent short rates: chi2/dof of the population rates %.3g (slopes) vs "
+              "%.3g (constant), of the spectrum %.3g vs %.3g\n",
+              c.residuals[0].per_dof(), plain.residuals[0].per_dof(), c.residuals[4].per_dof(),
+              plain.residuals[4].per_dof());
+  EXPECT_EQ(plain.residuals[0].quantity.find("rate-independent") != std::string::npos, true);
+  EXPECT_LT(c.residuals[0].chi2, 1e-12);
+  EXPECT_GT(plain.residuals[0].per_dof(), 10.0);
+  EXPECT_GT(plain.residuals[4].per_dof(), 1.0);
+  // One shear rate: no slopes, and the report says why.
+  const Calibration one = calibrate({runs[1]});
+  EXPECT_FALSE(one.short_rate_slopes);
+  bool noted = false;
+  for (const std::string& n : one.notes)
+    noted = noted || n.find("no slopes fitted") != std::string::npos;
+  EXPECT_TRUE(noted);
 }
 
 TEST(FlowCurve, QuasiStaticFormationKeepsTheLongAgePopulationBounded) {

@@ -672,3 +672,68 @@ TEST(Tangent, MatchesFiniteDifferencesBelowTheQuasiStaticRate) {
   p.viscosity = 0.3;
   expect_tangent_matches_finite_differences(p, "tangent (quasi-static formation)");
 }
+
+TEST(ShortRates, RateDependentRatesAreExactForAnyStep) {
+  // docs/theory.md 3.2: a short bin's rates r0 + r1 gamma_dot_eq are constant under a constant
+  // L, so one cohort loaded by a stretching D without spin follows the closed form of
+  // Relaxation.ConstantRatesWithLoadingAreExactForAnyStep at the rates of gamma_dot_eq =
+  // sqrt(2 D:D + gamma_dot_min^2), to 1e-12 for any step; a slope that takes a rate below 0
+  // clamps it at 0 (the population then stays constant).
+  Parameters p = single_bin(0.3, 0.7, 1.5);
+  p.population_rate_slope = {2.0};
+  p.stress_rate_slope = {5.0};
+  const Law law(p);
+  const Mat3 L = (Mat3() << 0.2, 0.05, 0.0, 0.05, -0.1, 0.03, 0.0, 0.03, -0.1).finished();
+  const double gd = equivalent_shear_rate(L, p.shear_rate_min);
+  const double rg = 0.3 + 2.0 * gd, rs = 0.7 + 5.0 * gd, n0 = 2.0, G = 1.5;
+  EXPECT_DOUBLE_EQ(p.population_rate_at(0, gd), rg);
+  EXPECT_DOUBLE_EQ(p.stress_rate_at(0, gd), rs);
+  for (double dt : {1e-3, 0.1, 1.0, 10.0}) {
+    State s = law.initial_state();
+    law.add_cohort(s, n0, 0.0, stressed);
+    const double t = advance(law, s, L, dt, 10.0, false);
+    const Mat3 exact = std::exp(-rs * t) * stressed +
+                       2.0 * G * n0 * (std::exp(-rs * t) - std::exp(-rg * t)) / (rg - rs) * L;
+    const double e = relative(law.stress(s), exact);
+    std::printf("rate-dependent short rates (gd %.4f), dt %g: relative error %.2e\n", gd, dt, e);
+    EXPECT_LT(e, 1e-12) << "dt " << dt;
+    EXPECT_NEAR(s.cohorts[0].n / (n0 * std::exp(-rg * t)), 1.0, 1e-12) << "dt " << dt;
+  }
+  // Negative control: the rate-independent law (the same r0) is far from it.
+  const Law plain(single_bin(0.3, 0.7, 1.5));
+  State a = law.initial_state(), b = plain.initial_state();
+  law.add_cohort(a, n0, 0.0, stressed);
+  plain.add_cohort(b, n0, 0.0, stressed);
+  advance(law, a, L, 0.1, 10.0, false);
+  advance(plain, b, L, 0.1, 10.0, false);
+  EXPECT_GT(relative(law.stress(a), plain.stress(b)), 0.1);
+  // A negative slope clamps the population rate at 0 beyond r0/|r1|.
+  Parameters q = p;
+  q.population_rate_slope = {-10.0};
+  EXPECT_EQ(q.population_rate_at(0, gd), 0.0);
+  EXPECT_EQ(q.population_rate_slope_at(0, gd), 0.0);
+  EXPECT_EQ(q.population_rate_slope_at(0, 0.01), -10.0);
+  const Law clamped(q);
+  State c = clamped.initial_state();
+  clamped.add_cohort(c, n0, 0.0, stressed);
+  advance(clamped, c, L, 0.5, 10.0, false);
+  EXPECT_NEAR(c.cohorts[0].n, n0, 1e-14);
+}
+
+TEST(ShortRates, TangentMatchesFiniteDifferences) {
+  // The tangent's d r / d gamma_dot_eq of the short bins (r1 where the rate is positive, 0
+  // where it is clamped: bin 5 at gamma_dot_eq ~ 0.2), with dashpots and collisional pressure.
+  Parameters p = full_law();
+  p.tension_clamp = false;
+  p.population_rate_slope = {0.0, 100.0, -50.0, 20.0, 5.0, -100.0, 3.0};
+  p.stress_rate_slope = {10.0, 200.0, 30.0, -40.0, 8.0, -100.0, 1.0};
+  p.viscosity = 0.3;
+  p.pressure_rate.assign(p.bins(), 0.02);
+  expect_tangent_matches_finite_differences(p, "tangent (rate-dependent short rates)");
+  Parameters bad = p;
+  bad.stress_rate_slope.pop_back();
+  EXPECT_THROW(bad.validate(), InputError);
+  bad = p;
+  bad.population_rate_slope[1] = std::nan("");
+  EXPECT_THROW(bad.validate(), InputError);
+}

@@ -101,6 +101,20 @@ TEST(LawPrm, RoundTripKeepsEveryParameter) {
   ASSERT_NE(q, std::string::npos);
   older.erase(q, older.find('\n', q) - q + 1);
   EXPECT_EQ(parse(older).formation_quasistatic_rate, 0.0);
+  // The short rates' slopes (3.2): written, read back (negative ones too); without the keys (a
+  // file written before them) or empty, none.
+  p.population_rate_slope = {0.0, 12.5, -3.0, 1.0, 0.5, 0.25, 0.125};
+  p.stress_rate_slope = {1.0, 2.0, 3.0, 4.0, 5.0, 6.0, -7.0};
+  EXPECT_TRUE(parse(to_prm(p)) == p);
+  std::string oldest = to_prm(p);
+  for (const char* key : {"  set Population rate slopes", "  set Stress rate slopes"}) {
+    const std::size_t k = oldest.find(key);
+    ASSERT_NE(k, std::string::npos) << key;
+    oldest.erase(k, oldest.find('\n', k) - k + 1);
+  }
+  EXPECT_TRUE(parse(oldest).population_rate_slope.empty());
+  EXPECT_TRUE(parse(oldest).stress_rate_slope.empty());
+  EXPECT_TRUE(parse(to_prm(Parameters::example())).stress_rate_slope.empty());
 }
 
 TEST(LawPrm, BadEntriesGiveOneLineInputErrors) {
@@ -144,6 +158,10 @@ TEST(LawPrm, BadEntriesGiveOneLineInputErrors) {
     EXPECT_NE(qs.find("Quasi-static rate"), std::string::npos) << qs;
     EXPECT_EQ(qs.find('\n'), std::string::npos) << qs;
   }
+  const std::string slopes = error_of("subsection Breakage\n set Stress rate slopes = 1, 2\nend\n");
+  EXPECT_NE(slopes.find("'Breakage/Stress rate slopes'"), std::string::npos) << slopes;
+  EXPECT_NE(slopes.find("7 short bins"), std::string::npos) << slopes;
+  EXPECT_EQ(slopes.find('\n'), std::string::npos) << slopes;
   for (const char* v : {"-1", "x"}) {
     const std::string eta =
         error_of(std::string("subsection Loading\n set Contact viscosity = ") + v + "\nend\n");

@@ -94,6 +94,8 @@ const std::vector<Command>& commands() {
        "  --viscosity fit|none             contact dashpots in every cohort (default fit)\n"
        "  --quasi-static-formation on|off  nu per unit strain constant below the slowest run\n"
        "                                   (default on)\n"
+       "  --short-rates linear|constant    short-age rates r0 + r1 gamma_dot_eq across the runs\n"
+       "                                   (default linear) or rate-independent\n"
        "  --perturbed RUN.h5               c_p, c_f from a stop-then-kicks run (Eqs. 24-28)\n"
        "  --perturbed-min-age A            youngest age of its hazard fit (default 1)\n"
        "  --c-p X, --c-f X                 Eqs. 24-25 given instead\n"
