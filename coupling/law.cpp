@@ -600,15 +600,14 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
   // that a superposed rotation turns it exactly — and its tangent n eta M(R_{n+1}) E_k
   // M(R_mid)^T + (dn/dgd) vec(...) (x) dgd/dD.
   std::array<double, 6> viscous{};
-  auto add_viscous = [&](const Cohort& c, const Mat6& E, const Vec6& local, double dn_dgd,
-                         const Mat3& R_mid) {
-    add_rotated(viscous, c.R, local, c.n);
-    if (tangent) {
-      const Mat6 M = mandel::rotation(c.R);
-      *tangent += c.n * M * E * mandel::rotation(R_mid).transpose();
-      if (dn_dgd != 0.0)
-        *tangent += (dn_dgd * M * local) * dgd_dD.transpose();
-    }
+  // R_mid = Q_mid R0: Q_mid = Q1 for the old cohorts (R0 their start-of-step frame), the
+  // identity for the newborn (R0 its mid-step frame); formed only for the tangent.
+  auto viscous_tangent = [&](const Cohort& c, const Mat6& E, const Vec6& local, double dn_dgd,
+                             const Mat3& Q_mid, const Mat3& R0) {
+    const Mat6 M = mandel::rotation(c.R);
+    *tangent += c.n * M * E * mandel::rotation(Mat3(Q_mid * R0)).transpose();
+    if (dn_dgd != 0.0)
+      *tangent += (dn_dgd * M * local) * dgd_dD.transpose();
   };
   for (Cohort& c : s.cohorts) {
     const std::size_t k = bin_of(c.age);
@@ -666,7 +665,11 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
       *tangent += mandel::rotation(c.R) * dS;
     }
     if (any_viscosity_) // n eta E_k : D in the cohort's end-of-step frame (3.3a)
-      add_viscous(c, viscous_[kv], viscous_local, -c.n * f->d_population, Mat3(Q1 * R0));
+    {
+      add_rotated(viscous, c.R, viscous_local, c.n);
+      if (tangent)
+        viscous_tangent(c, viscous_[kv], viscous_local, -c.n * f->d_population, Q1, R0);
+    }
   }
 
   // The newborn cohort: contacts formed during the step (rate nu(gd)), represented at age
@@ -709,8 +712,11 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     if (any_viscosity_) {
       const double dnu = p_.formation_rate_derivative(gd);
       const Mat6& E = viscous_[bin_of(c.age)];
-      add_viscous(c, E, Vec6(E * local_stretching(frame, D)),
-                  dt * survive * (dnu - nu * half.d_population), frame);
+      const Vec6 local = E * local_stretching(frame, D);
+      add_rotated(viscous, c.R, local, c.n);
+      if (tangent)
+        viscous_tangent(c, E, local, dt * survive * (dnu - nu * half.d_population),
+                        Mat3::Identity(), frame);
     }
     s.cohorts.push_back(c);
   }
