@@ -14,6 +14,7 @@
 #include <complex>
 #include <iomanip>
 #include <sstream>
+#include <tuple>
 
 namespace enduring::law {
 
@@ -1154,6 +1155,16 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   }
   if (o.short_rate_slopes && !slopes)
     c.notes.push_back("one shear rate: short-age rates rate-independent (no slopes fitted)");
+  for (std::size_t k = 0; k < ns && slopes && !o.slope_limit_at_fastest; ++k)
+    for (const auto& [r0, r1, what] :
+         {std::tuple{theta(long(k)), theta(long(slope0 + k)), "population rate"},
+          std::tuple{theta(long(ns + k)), theta(long(slope0 + ns + k)),
+                     "stress loss through breaks"}})
+      if (r1 < 0.0 && r0 > 0.0 && -r0 / r1 < 2.0 * distinct.back())
+        c.notes.push_back(
+            "bin " + std::to_string(k) + ": the " + what +
+            " falls to 0 at gamma_dot = " + show(-r0 / r1, 3) +
+            " (less than twice the fastest run; --slope-limit fastest holds it there)");
 
   // ---- stage 1b: Eq. 23 across bins and runs, 1/tau = x gamma_dot_eq with x = 1/c_s
   {
@@ -1275,6 +1286,10 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   // itself does not see it.
   if (o.quasistatic_formation)
     p.formation_quasistatic_rate = *std::min_element(c.shear_rates.begin(), c.shear_rates.end());
+  // On request, a short rate that falls over the calibrated rates is not extrapolated beyond
+  // the fastest run (docs/theory.md 3.2; biased where the fall is noise, so not the default).
+  if (slopes && o.slope_limit_at_fastest)
+    p.slope_limit_rate = *std::max_element(c.shear_rates.begin(), c.shear_rates.end());
   p.c_p = o.c_p;
   p.c_f = o.c_f;
   p.tension_clamp = true;

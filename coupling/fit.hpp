@@ -126,6 +126,9 @@ struct CalibrationOptions {
   /// r0 + r1 gamma_dot_eq, fitted per bin across the runs (docs/theory.md 10.1); false, or one
   /// shear rate: rate-independent (the weighted mean over the runs).
   bool short_rate_slopes = true;
+  /// With slopes: negative slopes act only up to the fastest calibrated rate (law.prm `Slope
+  /// limit rate`); false, linear beyond it too (clamped at 0).
+  bool slope_limit_at_fastest = false;
   /// Short-age stress-loss rate = the rate above + a fitted unloading rate u_k >= 0 (false:
   /// u_k = 0, the closure before the unloading rates).
   bool fit_unloading = true;

@@ -16,7 +16,8 @@
 // --oscillation-loss check is given), --quasi-static-formation on|off (default on: below the
 // slowest run a constant formation per unit strain, docs/theory.md 3.4), --short-rates
 // linear|constant (default linear: short-age rates r0 + r1 gamma_dot_eq across the runs,
-// docs/theory.md 10.1), --quiet.
+// docs/theory.md 10.1), --slope-limit fastest|none (default none: a falling short rate is
+// extrapolated linearly beyond the fastest run, clamped at 0), --quiet.
 #include "common/error.hpp"
 #include "common/hdf5.hpp"
 #include "coupling/fit.hpp"
@@ -139,6 +140,11 @@ int fit_main(const std::vector<std::string>& args) {
         if (v != "linear" && v != "constant")
           throw InputError(a, v, "linear or constant");
         o.short_rate_slopes = v == "linear";
+      } else if (a == "--slope-limit") {
+        const std::string v = value();
+        if (v != "fastest" && v != "none")
+          throw InputError(a, v, "fastest or none");
+        o.slope_limit_at_fastest = v == "fastest";
       } else if (a == "--quiet")
         quiet = true;
       else if (!a.empty() && a[0] == '-')

@@ -185,6 +185,8 @@ void Parameters::validate() const {
               (stress_rate_slope.size() == ns && finite(stress_rate_slope)),
           "Breakage/Stress rate slopes", join(stress_rate_slope),
           "empty (rate-independent) or one finite slope per short bin (" + nshort + ")");
+  require(std::isfinite(slope_limit_rate) && slope_limit_rate >= 0.0, "Breakage/Slope limit rate",
+          show(slope_limit_rate), "a finite shear rate >= 0 (0: no limit)");
   require(std::isfinite(c_s) && c_s > 0.0, "Breakage/Long-age Weissenberg number", show(c_s),
           "a finite number > 0 (Eq. 23)");
   require(std::isfinite(c_S) && c_S >= 0.0, "Breakage/Long-age stress Weissenberg number",
@@ -264,9 +266,9 @@ bool Parameters::operator==(const Parameters& o) const {
   return partition == o.partition && long_bins == o.long_bins &&
          population_rate == o.population_rate && stress_rate == o.stress_rate &&
          population_rate_slope == o.population_rate_slope &&
-         stress_rate_slope == o.stress_rate_slope && c_s == o.c_s && c_S == o.c_S &&
-         shear_rate_min == o.shear_rate_min && c_p == o.c_p && c_f == o.c_f &&
-         stiffness == o.stiffness && stiffness_scale == o.stiffness_scale &&
+         stress_rate_slope == o.stress_rate_slope && slope_limit_rate == o.slope_limit_rate &&
+         c_s == o.c_s && c_S == o.c_S && shear_rate_min == o.shear_rate_min && c_p == o.c_p &&
+         c_f == o.c_f && stiffness == o.stiffness && stiffness_scale == o.stiffness_scale &&
          tangential_ratio == o.tangential_ratio && pressure_rate == o.pressure_rate &&
          viscosity == o.viscosity && fabric == o.fabric && formation_rest == o.formation_rest &&
          formation_coefficient == o.formation_coefficient &&

@@ -58,6 +58,11 @@ struct Parameters {
   /// (its value at rest). Dimensionless (breaks per unit strain; docs/theory.md 3.2).
   std::vector<double> population_rate_slope;
   std::vector<double> stress_rate_slope;
+  /// gamma_s >= 0: a negative slope acts only up to gamma_dot_eq = gamma_s, the rate stays at
+  /// r0 + r1 gamma_s above it (a fall measured over the calibrated rates is not extrapolated
+  /// towards 0; positive slopes, the quasi-static limit, continue). 0: no limit. `enduring fit`
+  /// sets it to the fastest calibrated rate.
+  double slope_limit_rate = 0.0;
   double c_s = 2.0; ///< long-age Weissenberg number, tau gamma_dot_eq = c_s
   /// Long-age stress Weissenberg number: the long bins lose stress at gamma_dot_eq/c_S (their
   /// contacts unload before they break, docs/theory.md 3.2); 0: c_S = c_s (Eq. 23 for both).
@@ -111,6 +116,8 @@ struct Parameters {
   double stress_rate_at(std::size_t k, double gamma_dot_eq) const {
     return short_rate(stress_rate, stress_rate_slope, k, gamma_dot_eq);
   }
+  /// 1/tau_g,k, 1/tau_S,k: max(0, r0 + r1 g), g = gamma_dot_eq, or min(gamma_dot_eq, gamma_s)
+  /// for a negative r1 with a limit gamma_s > 0.
   /// Their slopes r1 (0 when none, or where the rate is clamped at 0).
   double population_rate_slope_at(std::size_t k, double gamma_dot_eq) const {
     return short_slope(population_rate, population_rate_slope, k, gamma_dot_eq);
@@ -133,13 +140,19 @@ struct Parameters {
   bool operator==(const Parameters& o) const;
 
 private:
-  static double short_rate(const std::vector<double>& r0, const std::vector<double>& r1,
-                           std::size_t k, double gd) {
-    return r1.empty() ? r0[k] : std::max(0.0, r0[k] + r1[k] * gd);
+  /// The shear rate a slope acts at, and whether it is past the limit.
+  double slope_rate(double r1, double gd) const {
+    return r1 < 0.0 && slope_limit_rate > 0.0 ? std::min(gd, slope_limit_rate) : gd;
   }
-  static double short_slope(const std::vector<double>& r0, const std::vector<double>& r1,
-                            std::size_t k, double gd) {
-    return r1.empty() || r0[k] + r1[k] * gd <= 0.0 ? 0.0 : r1[k];
+  double short_rate(const std::vector<double>& r0, const std::vector<double>& r1, std::size_t k,
+                    double gd) const {
+    return r1.empty() ? r0[k] : std::max(0.0, r0[k] + r1[k] * slope_rate(r1[k], gd));
+  }
+  double short_slope(const std::vector<double>& r0, const std::vector<double>& r1, std::size_t k,
+                     double gd) const {
+    if (r1.empty() || r0[k] + r1[k] * slope_rate(r1[k], gd) <= 0.0)
+      return 0.0;
+    return r1[k] < 0.0 && slope_limit_rate > 0.0 && gd > slope_limit_rate ? 0.0 : r1[k];
   }
 };
 

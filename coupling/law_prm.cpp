@@ -91,6 +91,7 @@ std::vector<Entry> entries(const Parameters& p) {
       {"Breakage", "Stress rates", list(p.stress_rate)},
       {"Breakage", "Population rate slopes", list(p.population_rate_slope)},
       {"Breakage", "Stress rate slopes", list(p.stress_rate_slope)},
+      {"Breakage", "Slope limit rate", number(p.slope_limit_rate)},
       {"Breakage", "Long-age Weissenberg number", number(p.c_s)},
       {"Breakage", "Long-age stress Weissenberg number", p.c_S > 0.0 ? number(p.c_S) : "c_s"},
       {"Breakage", "Minimum shear rate", number(p.shear_rate_min)},
@@ -145,6 +146,9 @@ void declare(params::Registry& r) {
   r.declare("Stress rate slopes", value("Stress rate slopes"), slopes,
             "r1_S,k, one per short bin or empty (none) [-]: the stress rate of short bin k at "
             "gamma_dot_eq is max(0, r0 + r1 gamma_dot_eq), r0 its Stress rate.");
+  r.declare("Slope limit rate", value("Slope limit rate"), Patterns::Double(0.0),
+            "gamma_s [1/time]: a negative slope acts up to gamma_dot_eq = gamma_s only (the rate "
+            "stays at its value there above it); 0: no limit.");
   r.declare("Long-age Weissenberg number", value("Long-age Weissenberg number"),
             Patterns::Double(0.0), "c_s of Eq. 23, tau gamma_dot_eq = c_s [-], > 0.");
   r.declare("Long-age stress Weissenberg number", value("Long-age stress Weissenberg number"),
@@ -216,6 +220,7 @@ Parameters read(const params::Registry& r, const std::string& prefix) {
   p.long_bins = static_cast<std::size_t>(r.get_integer(base + "Age partition/Long age bins"));
   p.population_rate = parse_list(get("Breakage/Population rates"), "Breakage/Population rates");
   p.stress_rate = parse_list(get("Breakage/Stress rates"), "Breakage/Stress rates");
+  p.slope_limit_rate = r.get_double(base + "Breakage/Slope limit rate");
   for (auto [key, slope] : {std::pair{"Breakage/Population rate slopes", &p.population_rate_slope},
                             std::pair{"Breakage/Stress rate slopes", &p.stress_rate_slope}}) {
     const std::string v = get(key);

@@ -35,6 +35,7 @@ law::Parameters convert_law(const law::Parameters& p, const units::SIScale& scal
   for (double& r : q.stress_rate)
     r *= f(rate_d);
   // Population rate slopes, Stress rate slopes: breaks per unit strain, dimensionless.
+  q.slope_limit_rate *= f(rate_d);
   q.shear_rate_min *= f(rate_d);
   for (double& g : q.stiffness_scale)
     g *= f(energy_d);

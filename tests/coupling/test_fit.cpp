@@ -365,6 +365,11 @@ TEST(Calibration, RateDependentShortRatesAreFittedBack) {
   EXPECT_LT(c.residuals[0].chi2, 1e-12);
   EXPECT_GT(plain.residuals[0].per_dof(), 10.0);
   EXPECT_GT(plain.residuals[4].per_dof(), 1.0);
+  // The slope limit: off by default; --slope-limit fastest sets it to the fastest run (2).
+  EXPECT_EQ(q.slope_limit_rate, 0.0);
+  CalibrationOptions limited;
+  limited.slope_limit_at_fastest = true;
+  EXPECT_EQ(calibrate(runs, limited).parameters.slope_limit_rate, 2.0);
   // One shear rate: no slopes, and the report says why.
   const Calibration one = calibrate({runs[1]});
   EXPECT_FALSE(one.short_rate_slopes);

@@ -718,6 +718,20 @@ TEST(ShortRates, RateDependentRatesAreExactForAnyStep) {
   clamped.add_cohort(c, n0, 0.0, stressed);
   advance(clamped, c, L, 0.5, 10.0, false);
   EXPECT_NEAR(c.cohorts[0].n, n0, 1e-14);
+  // With a limit rate, a negative slope stops at it: the rate above is r0 + r1 gamma_s, its
+  // slope 0; positive slopes and rates below the limit are unchanged.
+  q.slope_limit_rate = 0.02;
+  EXPECT_DOUBLE_EQ(q.population_rate_at(0, gd), 0.3 - 10.0 * 0.02);
+  EXPECT_EQ(q.population_rate_slope_at(0, gd), 0.0);
+  EXPECT_DOUBLE_EQ(q.population_rate_at(0, 0.01), 0.3 - 10.0 * 0.01);
+  EXPECT_DOUBLE_EQ(q.stress_rate_at(0, gd), rs);
+  const Law limited(q);
+  State d = limited.initial_state();
+  limited.add_cohort(d, n0, 0.0, stressed);
+  advance(limited, d, L, 0.5, 10.0, false);
+  EXPECT_NEAR(d.cohorts[0].n / (n0 * std::exp(-0.1 * 10.0)), 1.0, 1e-12);
+  q.slope_limit_rate = -1.0;
+  EXPECT_THROW(q.validate(), InputError);
 }
 
 TEST(ShortRates, TangentMatchesFiniteDifferences) {
@@ -730,6 +744,8 @@ TEST(ShortRates, TangentMatchesFiniteDifferences) {
   p.viscosity = 0.3;
   p.pressure_rate.assign(p.bins(), 0.02);
   expect_tangent_matches_finite_differences(p, "tangent (rate-dependent short rates)");
+  p.slope_limit_rate = 0.1; // the negative slopes held above 0.1 (gamma_dot_eq ~ 0.2)
+  expect_tangent_matches_finite_differences(p, "tangent (short rates, slope limit)");
   Parameters bad = p;
   bad.stress_rate_slope.pop_back();
   EXPECT_THROW(bad.validate(), InputError);

@@ -105,15 +105,18 @@ TEST(LawPrm, RoundTripKeepsEveryParameter) {
   // file written before them) or empty, none.
   p.population_rate_slope = {0.0, 12.5, -3.0, 1.0, 0.5, 0.25, 0.125};
   p.stress_rate_slope = {1.0, 2.0, 3.0, 4.0, 5.0, 6.0, -7.0};
+  p.slope_limit_rate = 0.2;
   EXPECT_TRUE(parse(to_prm(p)) == p);
   std::string oldest = to_prm(p);
-  for (const char* key : {"  set Population rate slopes", "  set Stress rate slopes"}) {
+  for (const char* key :
+       {"  set Population rate slopes", "  set Stress rate slopes", "  set Slope limit rate"}) {
     const std::size_t k = oldest.find(key);
     ASSERT_NE(k, std::string::npos) << key;
     oldest.erase(k, oldest.find('\n', k) - k + 1);
   }
   EXPECT_TRUE(parse(oldest).population_rate_slope.empty());
   EXPECT_TRUE(parse(oldest).stress_rate_slope.empty());
+  EXPECT_EQ(parse(oldest).slope_limit_rate, 0.0);
   EXPECT_TRUE(parse(to_prm(Parameters::example())).stress_rate_slope.empty());
 }
 

@@ -49,6 +49,11 @@ law::Parameters test_law() {
   for (std::size_t k = 0; k < p.bins(); ++k)
     p.pressure_rate[k] = 0.002 * static_cast<double>(k + 1);
   p.viscosity = 0.05; // contact dashpots (docs/theory.md 3.3a)
+  // Rate-dependent short rates (3.2), with negative slopes held above a limit rate the shear
+  // steps exceed (gamma_dot_eq ~ 0.3).
+  p.population_rate_slope = {0.0, 100.0, -50.0, 20.0, 5.0, -5.0, 3.0};
+  p.stress_rate_slope = {10.0, 200.0, 30.0, -40.0, 8.0, -4.0, 1.0};
+  p.slope_limit_rate = 0.1;
   return p;
 }
 
@@ -103,6 +108,9 @@ TEST(LawUnits, RoundTripAndDimensionlessParametersUnchanged) {
   EXPECT_EQ(si.c_f, p.c_f);
   EXPECT_EQ(si.formation_exponent, p.formation_exponent);
   EXPECT_EQ(si.tangential_ratio, p.tangential_ratio);
+  EXPECT_EQ(si.population_rate_slope, p.population_rate_slope); // breaks per unit strain
+  EXPECT_EQ(si.stress_rate_slope, p.stress_rate_slope);
+  EXPECT_NEAR(si.slope_limit_rate * s.time_unit_s, p.slope_limit_rate, 1e-15);
   EXPECT_TRUE(si.fabric == p.fabric);
   EXPECT_NEAR(si.partition.upper(0) / p.partition.upper(0), s.time_unit_s, 1e-15 * s.time_unit_s);
   EXPECT_NEAR(si.stiffness_scale[3] / p.stiffness_scale[3], s.unit(Quantity::energy),
@@ -170,7 +178,8 @@ TEST(LawUnits, LawIsInvariantUnderTheConversion) {
          q.formation_coefficient *= std::pow(s.time_unit_s, -p.formation_exponent);
        }},
       {"onset stress", [&](law::Parameters& q) { q.onset_stress = p.onset_stress; }},
-      {"contact viscosity", [&](law::Parameters& q) { q.viscosity = p.viscosity; }}};
+      {"contact viscosity", [&](law::Parameters& q) { q.viscosity = p.viscosity; }},
+      {"slope limit rate", [&](law::Parameters& q) { q.slope_limit_rate = p.slope_limit_rate; }}};
   for (const auto& [name, revert] : undo) {
     law::Parameters wrong = si;
     revert(wrong);

@@ -44,7 +44,9 @@ std::uint64_t fnv(const std::string& s, std::uint64_t h = 1469598103934665603ull
 }
 
 std::string program() {
-  return program_override().empty() ? fs::read_symlink("/proc/self/exe").string()
+  // /proc/PID/exe of this process, not the path it links to: it stays this binary (for the
+  // runs and for the cache key) even when a rebuild replaces the file during a long suite.
+  return program_override().empty() ? "/proc/" + std::to_string(::getpid()) + "/exe"
                                     : program_override();
 }
 
