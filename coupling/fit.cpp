@@ -1155,16 +1155,6 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   }
   if (o.short_rate_slopes && !slopes)
     c.notes.push_back("one shear rate: short-age rates rate-independent (no slopes fitted)");
-  for (std::size_t k = 0; k < ns && slopes && !o.slope_limit_at_fastest; ++k)
-    for (const auto& [r0, r1, what] :
-         {std::tuple{theta(long(k)), theta(long(slope0 + k)), "population rate"},
-          std::tuple{theta(long(ns + k)), theta(long(slope0 + ns + k)),
-                     "stress loss through breaks"}})
-      if (r1 < 0.0 && r0 > 0.0 && -r0 / r1 < 2.0 * distinct.back())
-        c.notes.push_back(
-            "bin " + std::to_string(k) + ": the " + what +
-            " falls to 0 at gamma_dot = " + show(-r0 / r1, 3) +
-            " (less than twice the fastest run; --slope-limit fastest holds it there)");
 
   // ---- stage 1b: Eq. 23 across bins and runs, 1/tau = x gamma_dot_eq with x = 1/c_s
   {
@@ -1678,6 +1668,15 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     p = q;
     p.validate();
   }
+  // Falling short rates that reach 0 not far beyond the data (docs/theory.md 3.2).
+  for (std::size_t k = 0; k < ns && c.short_rate_slopes && !(p.slope_limit_rate > 0.0); ++k)
+    for (const auto& [r0, r1, what] :
+         {std::tuple{p.population_rate[k], p.population_rate_slope[k], "population rate"},
+          std::tuple{p.stress_rate[k], p.stress_rate_slope[k], "stress rate"}})
+      if (r1 < 0.0 && r0 > 0.0 && -r0 / r1 < 2.0 * max_rate)
+        c.notes.push_back("bin " + std::to_string(k) + ": the " + what + " falls to 0 at " +
+                          "gamma_dot = " + show(-r0 / r1, 3) +
+                          " (below twice the fastest run; --slope-limit fastest holds it there)");
   auto se = [&](std::size_t i) { return std::sqrt(std::max(0.0, C(long(i), long(i)))); };
   for (std::size_t k = 0; k < ns; ++k) {
     c.population_rate_error.push_back(se(k));
