@@ -60,10 +60,9 @@ ENDURING_AVX V fms(V a, V b, V c) {
 ENDURING_AVX V dot(V ax, V ay, V az, V bx, V by, V bz) {
   return fma(ax, bx, fma(ay, by, mul(az, bz)));
 }
-/// base[idx[l]] in lane l (the masked form: no undefined source register).
-ENDURING_AVX V gather_at(const double* base, __m128i idx) {
-  const V all = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
-  return _mm256_mask_i32gather_pd(_mm256_setzero_pd(), base, idx, all, 8);
+/// (p[0], p[1], p[2], 0): one particle's position as a row.
+ENDURING_AVX V load_xyz(const double* p) {
+  return _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(p)), _mm_load_sd(p + 2), 1);
 }
 ENDURING_AVX double hsum(V a) {
   const __m128d s = _mm_add_pd(_mm256_castpd256_pd128(a), _mm256_extractf128_pd(a, 1));
@@ -559,11 +558,17 @@ __attribute__((target("avx2,fma"))) std::size_t touches_avx2(const PairScan& q, 
     const __m128i iv = _mm_loadu_si128(reinterpret_cast<const __m128i*>(q.first + k));
     const __m128i jv = _mm_loadu_si128(reinterpret_cast<const __m128i*>(q.second + k));
     const __m128i sv = _mm_loadu_si128(reinterpret_cast<const __m128i*>(q.slots + k));
-    const __m128i i3 = _mm_add_epi32(_mm_add_epi32(iv, iv), iv);
-    const __m128i j3 = _mm_add_epi32(_mm_add_epi32(jv, jv), jv);
-    V dx = sub(gather_at(x, j3), gather_at(x, i3));
-    V dy = sub(gather_at(x + 1, j3), gather_at(x + 1, i3));
-    V dz = sub(gather_at(x + 2, j3), gather_at(x + 2, i3));
+    const std::uint32_t *fi = q.first + k, *sj = q.second + k;
+    V ix, iy, iz, jx, jy, jz, unused;
+    transpose(load_xyz(x + 3 * std::size_t(fi[0])), load_xyz(x + 3 * std::size_t(fi[1])),
+              load_xyz(x + 3 * std::size_t(fi[2])), load_xyz(x + 3 * std::size_t(fi[3])), ix, iy,
+              iz, unused);
+    transpose(load_xyz(x + 3 * std::size_t(sj[0])), load_xyz(x + 3 * std::size_t(sj[1])),
+              load_xyz(x + 3 * std::size_t(sj[2])), load_xyz(x + 3 * std::size_t(sj[3])), jx, jy,
+              jz, unused);
+    V dx = sub(jx, ix);
+    V dy = sub(jy, iy);
+    V dz = sub(jz, iz);
     // Box::minimum_image_inside: z (with the offset), then x (at most twice each way: |dx| < 2
     // L_x after the offset), then y.
     V c = _mm256_cmp_pd(dz, hz, _CMP_GT_OQ);
@@ -581,7 +586,9 @@ __attribute__((target("avx2,fma"))) std::size_t touches_avx2(const PairScan& q, 
     c = _mm256_cmp_pd(dy, nhy, _CMP_LT_OQ);
     dy = add(dy, _mm256_and_pd(c, ly));
     const V r2 = add(add(mul(dx, dx), mul(dy, dy)), mul(dz, dz));
-    const V rs = add(gather_at(q.radius, iv), gather_at(q.radius, jv));
+    const double* radius = q.radius;
+    const V rs = add(_mm256_setr_pd(radius[fi[0]], radius[fi[1]], radius[fi[2]], radius[fi[3]]),
+                     _mm256_setr_pd(radius[sj[0]], radius[sj[1]], radius[sj[2]], radius[sj[3]]));
     const int touch = _mm256_movemask_pd(_mm256_cmp_pd(r2, mul(rs, rs), _CMP_LT_OQ));
     const int in_contact = ~_mm_movemask_ps(_mm_castsi128_ps(sv)) & 0xf;
     if (touch != in_contact)
