@@ -25,6 +25,25 @@ double advance(const Law& law, State& s, const Mat3& L, double dt, double T, boo
   return n * dt;
 }
 
+/// The stretching of the loaded single-cohort tests (no spin).
+const Mat3 stretching = (Mat3() << 0.2, 0.05, 0.0, 0.05, -0.1, 0.03, 0.0, 0.03, -0.1).finished();
+
+/// One cohort of n0 contacts carrying `stressed`, loaded by D at constant rates rg, rs with
+/// stiffness 2 G I_sym: S' = 2 G n0 e^{-rg t} D - rs S, so S = e^{-rs t} S0 + 2 G n0 D (e^{-rs t}
+/// - e^{-rg t}) / (rg - rs). Steps the law to t = 10 at dt and returns the relative error.
+double loaded_cohort_error(const Law& law, double rg, double rs, double G, double n0, double dt,
+                           State* out = nullptr) {
+  State s = law.initial_state();
+  law.add_cohort(s, n0, 0.0, stressed);
+  const double t = advance(law, s, stretching, dt, 10.0, false);
+  const Mat3 exact = std::exp(-rs * t) * stressed + 2.0 * G * n0 *
+                                                        (std::exp(-rs * t) - std::exp(-rg * t)) /
+                                                        (rg - rs) * stretching;
+  if (out)
+    *out = s;
+  return relative(law.stress(s), exact);
+}
+
 } // namespace
 
 TEST(Relaxation, ConstantRatesAreExactForAnyStep) {
@@ -46,14 +65,8 @@ TEST(Relaxation, ConstantRatesWithLoadingAreExactForAnyStep) {
   // e^{-rg t}) / (rg - rs).
   const double rg = 0.3, rs = 0.7, G = 1.5, n0 = 2.0;
   const Law law(single_bin(rg, rs, G));
-  const Mat3 L = (Mat3() << 0.2, 0.05, 0.0, 0.05, -0.1, 0.03, 0.0, 0.03, -0.1).finished();
   for (double dt : {1e-3, 0.1, 1.0, 10.0}) {
-    State s = law.initial_state();
-    law.add_cohort(s, n0, 0.0, stressed);
-    const double t = advance(law, s, L, dt, 10.0, false);
-    const Mat3 exact = std::exp(-rs * t) * stressed +
-                       2.0 * G * n0 * (std::exp(-rs * t) - std::exp(-rg * t)) / (rg - rs) * L;
-    const double e = relative(law.stress(s), exact);
+    const double e = loaded_cohort_error(law, rg, rs, G, n0, dt);
     std::printf("constant rates with loading, dt %g: relative error %.2e\n", dt, e);
     EXPECT_LT(e, 1e-12) << "dt " << dt;
   }
@@ -683,21 +696,17 @@ TEST(ShortRates, RateDependentRatesAreExactForAnyStep) {
   p.population_rate_slope = {2.0};
   p.stress_rate_slope = {5.0};
   const Law law(p);
-  const Mat3 L = (Mat3() << 0.2, 0.05, 0.0, 0.05, -0.1, 0.03, 0.0, 0.03, -0.1).finished();
+  const Mat3& L = stretching;
   const double gd = equivalent_shear_rate(L, p.shear_rate_min);
   const double rg = 0.3 + 2.0 * gd, rs = 0.7 + 5.0 * gd, n0 = 2.0, G = 1.5;
   EXPECT_DOUBLE_EQ(p.population_rate_at(0, gd), rg);
   EXPECT_DOUBLE_EQ(p.stress_rate_at(0, gd), rs);
   for (double dt : {1e-3, 0.1, 1.0, 10.0}) {
-    State s = law.initial_state();
-    law.add_cohort(s, n0, 0.0, stressed);
-    const double t = advance(law, s, L, dt, 10.0, false);
-    const Mat3 exact = std::exp(-rs * t) * stressed +
-                       2.0 * G * n0 * (std::exp(-rs * t) - std::exp(-rg * t)) / (rg - rs) * L;
-    const double e = relative(law.stress(s), exact);
+    State s;
+    const double e = loaded_cohort_error(law, rg, rs, G, n0, dt, &s);
     std::printf("rate-dependent short rates (gd %.4f), dt %g: relative error %.2e\n", gd, dt, e);
     EXPECT_LT(e, 1e-12) << "dt " << dt;
-    EXPECT_NEAR(s.cohorts[0].n / (n0 * std::exp(-rg * t)), 1.0, 1e-12) << "dt " << dt;
+    EXPECT_NEAR(s.cohorts[0].n / (n0 * std::exp(-rg * s.time)), 1.0, 1e-12) << "dt " << dt;
   }
   // Negative control: the rate-independent law (the same r0) is far from it.
   const Law plain(single_bin(0.3, 0.7, 1.5));
