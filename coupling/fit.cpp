@@ -1031,10 +1031,8 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
 
   // ---- stage 1a: short-age breakage and stress-loss rates per bin, r = r0 + r1 gamma_dot_eq
   // (weighted LS over the runs, r0 >= 0; one distinct rate, or slopes off: the weighted mean)
-  std::vector<double> distinct = gd;
-  std::sort(distinct.begin(), distinct.end());
-  const bool slopes =
-      o.short_rate_slopes && distinct.back() - distinct.front() > 1e-9 * distinct.back();
+  const auto [gd_lo, gd_hi] = std::minmax_element(gd.begin(), gd.end());
+  const bool slopes = o.short_rate_slopes && *gd_hi - *gd_lo > 1e-9 * *gd_hi;
   c.short_rate_slopes = slopes;
   auto fit_rates = [&](bool stress, std::size_t offset, std::size_t slope_offset, Residual& res) {
     double chi2 = 0.0;

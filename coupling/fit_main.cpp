@@ -63,6 +63,13 @@ int fit_main(const std::vector<std::string>& args) {
           throw InputError(a, "", "needs a value (enduring fit --help)");
         return args[++i];
       };
+      // A two-way option: true for `yes`, false for `no`, anything else one line naming both.
+      auto either = [&](const std::string& yes, const std::string& no) {
+        const std::string v = value();
+        if (v != yes && v != no)
+          throw InputError(a, v, yes + " or " + no);
+        return v == yes;
+      };
       if (a == "-o")
         output = value();
       else if (a == "--long-age") {
@@ -91,60 +98,33 @@ int fit_main(const std::vector<std::string>& args) {
           throw InputError(a, args[i], "an age > 0");
       } else if (a == "--min-shear-rate")
         o.shear_rate_min = number(a, value());
-      else if (a == "--stress-rate") {
-        const std::string v = value();
-        if (v != "measured" && v != "population")
-          throw InputError(a, v, "measured or population");
-        o.stress_rate_from_population = v == "population";
-      } else if (a == "--unloading") {
-        const std::string v = value();
-        if (v != "fit" && v != "none")
-          throw InputError(a, v, "fit or none");
-        o.fit_unloading = v == "fit";
+      else if (a == "--stress-rate")
+        o.stress_rate_from_population = !either("measured", "population");
+      else if (a == "--unloading") {
+        o.fit_unloading = either("fit", "none");
       } else if (a == "--stress-weissenberg") {
-        const std::string v = value();
-        if (v != "fit" && v != "c_s")
-          throw InputError(a, v, "fit or c_s");
-        o.fit_stress_weissenberg = v == "fit";
+        o.fit_stress_weissenberg = either("fit", "c_s");
       } else if (a == "--collisional-pressure") {
-        const std::string v = value();
-        if (v != "fit" && v != "none")
-          throw InputError(a, v, "fit or none");
-        o.fit_pressure = v == "fit";
+        o.fit_pressure = either("fit", "none");
       } else if (a == "--check")
         checks.push_back(value());
       else if (a == "--oscillation")
         oscillations.push_back(value());
       else if (a == "--oscillation-loss") {
-        const std::string v = value();
-        if (v != "fit" && v != "check")
-          throw InputError(a, v, "fit or check");
-        o.fit_loss_modulus = v == "fit";
+        o.fit_loss_modulus = either("fit", "check");
         loss_given = true;
       } else if (a == "--oscillation-rate") {
         oscillation_rate = number(a, value());
         if (!(oscillation_rate > 0.0))
           throw InputError(a, args[i], "a shear rate > 0");
       } else if (a == "--viscosity") {
-        const std::string v = value();
-        if (v != "fit" && v != "none")
-          throw InputError(a, v, "fit or none");
-        o.fit_viscosity = v == "fit";
+        o.fit_viscosity = either("fit", "none");
       } else if (a == "--quasi-static-formation") {
-        const std::string v = value();
-        if (v != "on" && v != "off")
-          throw InputError(a, v, "on or off");
-        o.quasistatic_formation = v == "on";
+        o.quasistatic_formation = either("on", "off");
       } else if (a == "--short-rates") {
-        const std::string v = value();
-        if (v != "linear" && v != "constant")
-          throw InputError(a, v, "linear or constant");
-        o.short_rate_slopes = v == "linear";
+        o.short_rate_slopes = either("linear", "constant");
       } else if (a == "--slope-limit") {
-        const std::string v = value();
-        if (v != "fastest" && v != "none")
-          throw InputError(a, v, "fastest or none");
-        o.slope_limit_at_fastest = v == "fastest";
+        o.slope_limit_at_fastest = either("fastest", "none");
       } else if (a == "--quiet")
         quiet = true;
       else if (!a.empty() && a[0] == '-')
