@@ -286,7 +286,7 @@ SteadySpectrum spectrum_of(const Parameters& p, double rate, const std::vector<M
   const std::size_t K = p.bins();
   Eigen::VectorXd g(static_cast<Eigen::Index>(K)), q(static_cast<Eigen::Index>(K));
   for (std::size_t k = 0; k < K; ++k) {
-    g(long(k)) = p.stiffness_scale[k];
+    g(long(k)) = p.stiffness_scale_at(k, in.gd);
     q(long(k)) = p.pressure_rate_of(k);
   }
   const Eigen::VectorXd v = b.scale * g + b.pressure * q + b.onset * mandel::vec(p.onset_stress) +
@@ -301,6 +301,7 @@ SteadySpectrum spectrum_of(const Parameters& p, double rate, const std::vector<M
 
 std::vector<Mat6> unit_stiffness_of(Parameters p) {
   p.stiffness_scale.assign(p.bins(), 1.0);
+  p.stiffness_scale_fast.clear();
   const Law law(p);
   std::vector<Mat6> G;
   for (std::size_t k = 0; k < p.bins(); ++k)
@@ -631,14 +632,21 @@ CalibrationRun forward_run(const Parameters& p, double shear_rate,
   return r;
 }
 
+/// sum_k g_k(gamma_dot_eq of the reference rate) basis_k: the stiffness scales' part of G*.
+cd stiffness_modulus(const Parameters& p, const Eigen::VectorXcd& basis, double reference_rate) {
+  const double gd = std::hypot(reference_rate, p.shear_rate_min);
+  cd g = 0.0;
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    g += p.stiffness_scale_at(k, gd) * basis(long(k));
+  return g;
+}
+
 std::complex<double> complex_modulus(const Parameters& p, double reference_rate, double period) {
   p.validate();
   if (!(reference_rate > 0.0 && period > 0.0))
     throw std::invalid_argument("complex_modulus: reference rate and period > 0");
   const Eigen::VectorXcd basis = modulus_basis(p, unit_stiffness_of(p), reference_rate, period);
-  cd g = 0.0;
-  for (std::size_t k = 0; k < p.bins(); ++k)
-    g += p.stiffness_scale[k] * basis(long(k));
+  cd g = stiffness_modulus(p, basis, reference_rate);
   if (p.viscosity > 0.0)
     g += p.viscosity * viscous_modulus_basis(p, unit_stiffness_of(p), reference_rate, period);
   return g;
@@ -916,6 +924,13 @@ Parameters Calibration::parameters_of(const Eigen::VectorXd& th) const {
   for (std::size_t r = 0; r < onset_rays.size(); ++r)
     p.onset_stress -= th(long(lin + 2 * K + r)) * onset_rays[r];
   p.viscosity = th(long(lin + 2 * K + onset_rays.size()));
+  p.stiffness_scale_fast.clear();
+  if (rate_dependent_stiffness) {
+    for (std::size_t k = 0; k < K; ++k)
+      p.stiffness_scale_fast.push_back(th(long(lin + 2 * K + onset_rays.size() + 1 + k)));
+    p.stiffness_rate_slow = stiffness_rate_slow;
+    p.stiffness_rate_fast = stiffness_rate_fast;
+  }
   return p;
 }
 
@@ -978,12 +993,23 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
                      "an age at or below the partition's last edge and above 0 (at least one "
                      "short and one long bin): " +
                          part.to_string());
-  // theta = [stage 1: n1 | unloading rates u_k, 1/c_S, their slopes u1_k: nq | g_k, t_r: nlin].
+  // theta = [stage 1: n1 | unloading rates u_k, 1/c_S, their slopes u1_k: nq | g_k, q_k, t_r,
+  // eta, and with a rate-dependent stiffness g_k at the fast node: nlin].
   const std::size_t ns = K - long_bins, n1 = Calibration::stage1_size(ns), nray = 5,
                     nq = Calibration::stage2_rates_size(ns);
-  const std::size_t lin = n1 + nq, nlin = 2 * K + nray + 1, n = lin + nlin, n2 = nq + nlin;
-  const long visc_col = long(2 * K + nray); // the contact viscosity's column (3.3a)
   const std::size_t J = runs.size();
+  std::vector<double> gd(J);
+  for (std::size_t j = 0; j < J; ++j)
+    gd[j] =
+        std::sqrt(runs[j].shear_rate * runs[j].shear_rate + o.shear_rate_min * o.shear_rate_min);
+  const auto [gd_lo, gd_hi] = std::minmax_element(gd.begin(), gd.end());
+  // Stiffness scales at the slowest and the fastest run, linear in ln gamma_dot_eq between
+  // them (docs/theory.md 3.3b), when the runs span more than one rate.
+  const bool rate_stiffness = o.rate_dependent_stiffness && *gd_hi > *gd_lo * (1.0 + 1e-6);
+  const std::size_t nfast = rate_stiffness ? K : 0;
+  const std::size_t lin = n1 + nq, nlin = 2 * K + nray + 1 + nfast, n = lin + nlin, n2 = nq + nlin;
+  const long visc_col = long(2 * K + nray); // the contact viscosity's column (3.3a)
+  const long fast_col = visc_col + 1;       // the fast node's stiffness scales (3.3b)
   const double z = normal_quantile(0.5 + 0.5 * o.confidence);
 
   Calibration c;
@@ -1021,17 +1047,19 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   for (std::size_t r = 0; r < nray; ++r)
     c.names.push_back("onset ray " + std::to_string(r));
   c.names.push_back("contact viscosity");
+  for (std::size_t k = 0; k < nfast; ++k)
+    c.names.push_back("stiffness scale fast " + std::to_string(k));
+  c.rate_dependent_stiffness = rate_stiffness;
+  if (rate_stiffness) {
+    c.stiffness_rate_slow = *gd_lo;
+    c.stiffness_rate_fast = *gd_hi;
+  }
   Eigen::VectorXd theta = Eigen::VectorXd::Zero(long(n));
   Eigen::MatrixXd C1 = Eigen::MatrixXd::Zero(long(n1), long(n1));
   c.at_bound.assign(n, false);
-  std::vector<double> gd(J);
-  for (std::size_t j = 0; j < J; ++j)
-    gd[j] =
-        std::sqrt(runs[j].shear_rate * runs[j].shear_rate + o.shear_rate_min * o.shear_rate_min);
 
   // ---- stage 1a: short-age breakage and stress-loss rates per bin, r = r0 + r1 gamma_dot_eq
   // (weighted LS over the runs, r0 >= 0; one distinct rate, or slopes off: the weighted mean)
-  const auto [gd_lo, gd_hi] = std::minmax_element(gd.begin(), gd.end());
   const bool slopes = o.short_rate_slopes && *gd_hi - *gd_lo > 1e-9 * *gd_hi;
   c.short_rate_slopes = slopes;
   auto fit_rates = [&](bool stress, std::size_t offset, std::size_t slope_offset, Residual& res) {
@@ -1257,6 +1285,15 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   for (std::size_t k = 0; k < ns && c.short_rate_slopes && o.fit_unloading; ++k)
     theta(long(n1 + ns + 1 + k)) =
         std::max(0.0, theta(long(2 * ns + 3 + k)) - theta(long(3 * ns + 3 + k))); // r1_g - b1
+  if (rate_stiffness) {
+    // The rate-dependent stiffness nests the rate-independent one (g_fast = g_slow): start from
+    // the latter's converged rates, so that the variable projection cannot end in a worse
+    // minimum than the simpler law's (from Eq. 13's start it can: the residual has several).
+    CalibrationOptions simpler = o;
+    simpler.rate_dependent_stiffness = false;
+    const Calibration c0 = calibrate(runs, simpler);
+    theta.segment(long(n1), long(nq)) = c0.theta.segment(long(n1), long(nq));
+  }
 
   // ---- the law's structure: partition, rates, fabric (counter-rotated to the birth frame)
   Parameters& p = c.parameters;
@@ -1365,16 +1402,23 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     const Parameters q = c.parameters_of(th);
     A.resize(m2, long(nlin));
     b.resize(m2);
+    // The stiffness columns at a rate: (1 - w) for the slow node's scales, w for the fast one's.
+    auto stiffness_block = [&](long row, double rate, const Eigen::RowVectorXd& basis) {
+      const double w = q.stiffness_weight(std::hypot(rate, q.shear_rate_min));
+      A.block(row, 0, 1, long(K)) = (1.0 - w) * basis;
+      if (nfast > 0)
+        A.block(row, fast_col, 1, long(K)) = w * basis;
+    };
     for (std::size_t j = 0; j < no; ++j) {
       const OscillationRun& x = o.oscillations[j];
       const Eigen::VectorXcd g = modulus_basis(q, c.unit_stiffness, x.reference_rate, x.period);
       const long r = ms + per * long(j);
       A.row(r).setZero();
-      A.block(r, 0, 1, long(K)) = g.real().transpose() / x.storage_error;
+      stiffness_block(r, x.reference_rate, g.real().transpose() / x.storage_error);
       b(r) = x.storage / x.storage_error;
       if (per == 2) {
         A.row(r + 1).setZero();
-        A.block(r + 1, 0, 1, long(K)) = g.imag().transpose() / x.loss_error;
+        stiffness_block(r + 1, x.reference_rate, g.imag().transpose() / x.loss_error);
         if (o.fit_viscosity) // the dashpots add i w eta_eff: to G'' only
           A(r + 1, visc_col) =
               viscous_modulus_basis(q, c.unit_stiffness, x.reference_rate, x.period).imag() /
@@ -1394,7 +1438,7 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
       const SteadyBasis& B = bases[row.run];
       const long mr = 6 * long(row.bin) + row.comp;
       const double f = mandel_factor(row.comp) / row.sigma;
-      A.block(i, 0, 1, long(K)) = f * B.scale.row(mr);
+      stiffness_block(i, runs[row.run].shear_rate, f * B.scale.row(mr));
       A.block(i, long(K), 1, long(K)) = o.fit_pressure ? Eigen::MatrixXd(f * B.pressure.row(mr))
                                                        : Eigen::MatrixXd::Zero(1, long(K));
       A.block(i, long(2 * K), 1, long(nray)) = f * B.onset.row(mr) * ray_vecs;
@@ -1700,6 +1744,8 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   for (std::size_t k = 0; k < K; ++k)
     c.pressure_rate_error.push_back(se(lin + K + k));
   c.viscosity_error = se(lin + std::size_t(visc_col));
+  for (std::size_t k = 0; k < nfast; ++k)
+    c.stiffness_scale_fast_error.push_back(se(lin + std::size_t(fast_col) + k));
   {
     const double x = theta(long(2 * ns)), sx = se(2 * ns);
     c.c_s_error = sx / (x * x);
@@ -1773,10 +1819,8 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     auto g = [&](const Eigen::VectorXd& th) {
       Parameters q = c.parameters_of(th);
       const Eigen::VectorXcd b = modulus_basis(q, c.unit_stiffness, x.reference_rate, x.period);
-      cd sum = q.viscosity * viscous_modulus_basis(q, c.unit_stiffness, x.reference_rate, x.period);
-      for (std::size_t k = 0; k < K; ++k)
-        sum += q.stiffness_scale[k] * b(long(k));
-      return sum;
+      return q.viscosity * viscous_modulus_basis(q, c.unit_stiffness, x.reference_rate, x.period) +
+             stiffness_modulus(q, b, x.reference_rate);
     };
     const cd g0 = g(theta);
     Eigen::VectorXd jr = Eigen::VectorXd::Zero(long(n)), ji = jr;
@@ -1806,8 +1850,14 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     for (const auto& r : runs)
       if (r.S[k].norm() > 0.0 && r.S_error[k].allFinite())
         best = std::min(best, r.S_error[k].norm() / r.S[k].norm());
+    // g_k compatible with 0 (at either node when the stiffness depends on the rate)
     const double g = theta(long(lin + k)), sg = se(lin + k);
-    c.noise_limited[k] = !(best <= o.noise_limit) || c.at_bound[lin + k] || g - z * sg <= 0.0;
+    bool zero = c.at_bound[lin + k] || g - z * sg <= 0.0;
+    if (nfast > 0) {
+      const std::size_t f = lin + std::size_t(fast_col) + k;
+      zero = zero || c.at_bound[f] || theta(long(f)) - z * se(f) <= 0.0;
+    }
+    c.noise_limited[k] = !(best <= o.noise_limit) || zero;
   }
   for (std::size_t j = 0; j < J; ++j)
     for (std::size_t k = 0; k < K; ++k) {
@@ -1890,8 +1940,11 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   for (int cc = 0; cc < 6; ++cc)
     rep << " " << show(p.onset_stress(comp_i[cc], comp_j[cc]), 4) << "+-"
         << show(c.onset_error(comp_i[cc], comp_j[cc]), 2);
+  const bool gfast = c.rate_dependent_stiffness;
   rep << "\n\n  bin  ages              n (first run)  1/tau_g          1/tau_S breaks   "
-         "unloading u_k        g_k                   q_k                   S chi2/pts  note\n";
+         "unloading u_k        "
+      << (gfast ? "g_k at the slowest -> fastest run         " : "g_k                   ")
+      << "q_k                   S chi2/pts  note\n";
   for (std::size_t k = 0; k < K; ++k) {
     std::ostringstream ages, rg, rs, ru, g, qq;
     ages << "[" << show(part.lower(k), 3) << ", " << (k + 1 == K ? "inf" : show(part.upper(k), 3))
@@ -1906,11 +1959,15 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
       ru << (c.fit_stress_weissenberg ? "gd/c_S" : "gd/c_s");
     }
     g << show(p.stiffness_scale[k], 4) << "+-" << show(c.stiffness_scale_error[k], 2);
+    if (gfast)
+      g << " -> " << show(p.stiffness_scale_fast[k], 4) << "+-"
+        << show(c.stiffness_scale_fast_error[k], 2);
     qq << show(p.pressure_rate_of(k), 4) << "+-" << show(c.pressure_rate_error[k], 2);
     rep << "  " << std::left << std::setw(5) << k << std::setw(18) << ages.str() << std::setw(15)
         << show(runs[0].n[k], 4) << std::setw(17) << rg.str() << std::setw(17) << rs.str()
-        << std::setw(21) << ru.str() << std::setw(22) << g.str() << std::setw(22) << qq.str()
-        << std::setw(12) << (bin_points[k] ? show(bin_chi2[k] / double(bin_points[k]), 3) : "-")
+        << std::setw(21) << ru.str() << std::setw(gfast ? 44 : 22) << g.str() << std::setw(22)
+        << qq.str() << std::setw(12)
+        << (bin_points[k] ? show(bin_chi2[k] / double(bin_points[k]), 3) : "-")
         << (c.noise_limited[k] ? "noise-limited" : "")
         << (c.at_bound[lin + k] ? " (g = 0 bound)" : "") << std::right << "\n";
   }
@@ -2133,6 +2190,8 @@ std::string calibrated_prm(const Calibration& c) {
         c.c_p_source.empty() ? "not calibrated: steady shear does not measure c_p, c_f (Eqs. 24-25)"
                              : c.c_p_source);
   after("Stiffness scales", "standard errors: " + list(c.stiffness_scale_error));
+  if (c.rate_dependent_stiffness)
+    after("Stiffness scales fast", "standard errors: " + list(c.stiffness_scale_fast_error));
   if (c.fit_pressure)
     after("Collisional pressure rates", "standard errors: " + list(c.pressure_rate_error));
   {

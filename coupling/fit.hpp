@@ -129,6 +129,10 @@ struct CalibrationOptions {
   /// With slopes: negative slopes act only up to the fastest calibrated rate (law.prm `Slope
   /// limit rate`); false, linear beyond it too (clamped at 0).
   bool slope_limit_at_fastest = false;
+  /// Stiffness scales that depend on the shear rate (docs/theory.md 3.3b): g_k at the slowest
+  /// and at the fastest run, linear in ln gamma_dot_eq between them, constant outside; false,
+  /// or one shear rate: one g_k per bin.
+  bool rate_dependent_stiffness = true;
   /// Short-age stress-loss rate = the rate above + a fitted unloading rate u_k >= 0 (false:
   /// u_k = 0, the closure before the unloading rates).
   bool fit_unloading = true;
@@ -199,6 +203,10 @@ struct Calibration {
   /// The stage-2 rates: u_k, 1/c_S, the slopes u1_k of u_k in gamma_dot_eq.
   static std::size_t stage2_rates_size(std::size_t short_bins) { return 2 * short_bins + 1; }
   bool short_rate_slopes = false; ///< the short rates have fitted slopes in gamma_dot_eq
+  /// The stiffness scales have a fast node (theta's last K entries; law.prm Stiffness scales
+  /// fast) at stiffness_rate_fast, the slow one at stiffness_rate_slow (gamma_dot_eq).
+  bool rate_dependent_stiffness = false;
+  double stiffness_rate_slow = 0.0, stiffness_rate_fast = 0.0;
   bool fit_unloading = true, fit_stress_weissenberg = true, fit_pressure = true; ///< options
   std::string c_p_source;                ///< CalibrationOptions::c_p_source
   std::size_t iterations = 0;            ///< Levenberg-Marquardt iterations of stage 2
@@ -208,8 +216,9 @@ struct Calibration {
   // Standard errors in the units of law.prm.
   /// stress_rate_error: of the law's total short stress rates b_k + u_k.
   std::vector<double> population_rate_error, stress_rate_error, stiffness_scale_error;
-  std::vector<double> pressure_rate_error;                        ///< q_k
-  double viscosity_error = 0.0;                                   ///< eta
+  std::vector<double> pressure_rate_error;        ///< q_k
+  double viscosity_error = 0.0;                   ///< eta
+  std::vector<double> stiffness_scale_fast_error; ///< empty without a rate-dependent stiffness
   std::vector<double> break_stress_rate, break_stress_rate_error; ///< b_k (measured)
   std::vector<double> unloading_rate, unloading_rate_error;       ///< u_k (fitted)
   /// Of the short rates' slopes r1 (empty when short_rate_slopes is false); the stress rate's

@@ -17,7 +17,9 @@
 // slowest run a constant formation per unit strain, docs/theory.md 3.4), --short-rates
 // linear|constant (default linear: short-age rates r0 + r1 gamma_dot_eq across the runs,
 // docs/theory.md 10.1), --slope-limit fastest|none (default none: a falling short rate is
-// extrapolated linearly beyond the fastest run, clamped at 0), --quiet.
+// extrapolated linearly beyond the fastest run, clamped at 0), --stiffness-rates
+// interpolated|constant (default interpolated: stiffness scales at the slowest and fastest run,
+// linear in ln gamma_dot_eq between them, docs/theory.md 3.3b), --quiet.
 #include "common/error.hpp"
 #include "common/hdf5.hpp"
 #include "coupling/fit.hpp"
@@ -125,6 +127,8 @@ int fit_main(const std::vector<std::string>& args) {
         o.short_rate_slopes = either("linear", "constant");
       } else if (a == "--slope-limit") {
         o.slope_limit_at_fastest = either("fastest", "none");
+      } else if (a == "--stiffness-rates") {
+        o.rate_dependent_stiffness = either("interpolated", "constant");
       } else if (a == "--quiet")
         quiet = true;
       else if (!a.empty() && a[0] == '-')

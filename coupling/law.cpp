@@ -161,6 +161,20 @@ double Parameters::formation_rate_derivative(double gd) const {
          (gd > 0.0 ? std::pow(gd, formation_exponent - 1.0) : 0.0);
 }
 
+double Parameters::stiffness_weight(double gd) const {
+  if (!rate_dependent_stiffness() || gd <= stiffness_rate_slow)
+    return 0.0;
+  if (gd >= stiffness_rate_fast)
+    return 1.0;
+  return std::log(gd / stiffness_rate_slow) / std::log(stiffness_rate_fast / stiffness_rate_slow);
+}
+
+double Parameters::stiffness_weight_derivative(double gd) const {
+  if (!rate_dependent_stiffness() || gd <= stiffness_rate_slow || gd >= stiffness_rate_fast)
+    return 0.0;
+  return 1.0 / (gd * std::log(stiffness_rate_fast / stiffness_rate_slow));
+}
+
 void Parameters::validate() const {
   const std::size_t K = bins();
   require(K <= max_bins, "Age partition/Edges", std::to_string(K) + " bins",
@@ -200,6 +214,17 @@ void Parameters::validate() const {
   require(stiffness_scale.size() == K && finite_nonnegative(stiffness_scale),
           "Loading/Stiffness scales", join(stiffness_scale),
           "one finite scale >= 0 per bin (" + std::to_string(K) + " bins)");
+  require(stiffness_scale_fast.empty() ||
+              (stiffness_scale_fast.size() == K && finite_nonnegative(stiffness_scale_fast)),
+          "Loading/Stiffness scales fast", join(stiffness_scale_fast),
+          "empty (rate-independent) or one finite scale >= 0 per bin (" + std::to_string(K) +
+              " bins)");
+  if (!stiffness_scale_fast.empty())
+    require(std::isfinite(stiffness_rate_fast) && stiffness_rate_slow > 0.0 &&
+                stiffness_rate_fast > stiffness_rate_slow,
+            "Loading/Stiffness node rates",
+            join(std::vector<double>{stiffness_rate_slow, stiffness_rate_fast}),
+            "two finite shear rates 0 < slow < fast (with Stiffness scales fast)");
   require(pressure_rate.empty() || (pressure_rate.size() == K && finite_nonnegative(pressure_rate)),
           "Loading/Collisional pressure rates", join(pressure_rate),
           "empty (none) or one finite rate >= 0 per bin (" + std::to_string(K) + " bins)");
@@ -269,9 +294,11 @@ bool Parameters::operator==(const Parameters& o) const {
          stress_rate_slope == o.stress_rate_slope && slope_limit_rate == o.slope_limit_rate &&
          c_s == o.c_s && c_S == o.c_S && shear_rate_min == o.shear_rate_min && c_p == o.c_p &&
          c_f == o.c_f && stiffness == o.stiffness && stiffness_scale == o.stiffness_scale &&
-         tangential_ratio == o.tangential_ratio && pressure_rate == o.pressure_rate &&
-         viscosity == o.viscosity && fabric == o.fabric && formation_rest == o.formation_rest &&
-         formation_coefficient == o.formation_coefficient &&
+         stiffness_scale_fast == o.stiffness_scale_fast &&
+         stiffness_rate_slow == o.stiffness_rate_slow &&
+         stiffness_rate_fast == o.stiffness_rate_fast && tangential_ratio == o.tangential_ratio &&
+         pressure_rate == o.pressure_rate && viscosity == o.viscosity && fabric == o.fabric &&
+         formation_rest == o.formation_rest && formation_coefficient == o.formation_coefficient &&
          formation_exponent == o.formation_exponent &&
          formation_quasistatic_rate == o.formation_quasistatic_rate &&
          onset_stress == o.onset_stress && objective_rate == o.objective_rate &&
@@ -438,6 +465,8 @@ Law::Law(Parameters p) : p_(std::move(p)) {
       unit = N4 + p_.tangential_ratio * (sym_DA - N4);
     }
     stiffness_[k] = g * unit;
+    if (p_.rate_dependent_stiffness()) // the fast node's minus the slow node's (3.3b)
+      stiffness_difference_.push_back((p_.stiffness_scale_fast[k] - g) * unit);
     // The dashpots of a contact act on the same relative velocity as its springs (3.3a).
     viscous_[k] = p_.viscosity * unit;
   }
@@ -496,24 +525,25 @@ Law::RateIntegrals Law::integrate_rates(double a0, double a1, double gd, bool pe
   return r;
 }
 
-const Mat6& Law::mean_stiffness(double a0, double a1, std::size_t first, Mat6& scratch) const {
+const Mat6& Law::mean_stiffness(const Mat6* G, double a0, double a1, std::size_t first,
+                                Mat6& scratch) const {
   scratch.setZero();
   for (std::size_t k = first; k < p_.bins() && p_.partition.lower(k) < a1; ++k) {
     const double lo = std::max(a0, p_.partition.lower(k)), hi = std::min(a1, p_.partition.upper(k));
-    scratch += (hi - lo) / (a1 - a0) * stiffness_[k];
+    scratch += (hi - lo) / (a1 - a0) * G[k];
   }
   return scratch;
 }
 
-const Mat6& Law::newborn_stiffness(double dt, Mat6& scratch) const {
+const Mat6& Law::newborn_stiffness(const Mat6* G, double dt, Mat6& scratch) const {
   // Contacts born uniformly in the step reach ages u in [0, dt]; their loading is
   // int_0^u G(a) da D, on average (1/dt) int_0^dt G(a) (dt - a) da D = (dt/2) G_new : D.
   if (dt <= p_.partition.upper(0))
-    return stiffness_[0];
+    return G[0];
   scratch.setZero();
   for (std::size_t k = 0; k < p_.bins() && p_.partition.lower(k) < dt; ++k) {
     const double lo = p_.partition.lower(k), hi = std::min(dt, p_.partition.upper(k));
-    scratch += ((dt - lo) * (dt - lo) - (dt - hi) * (dt - hi)) / (dt * dt) * stiffness_[k];
+    scratch += ((dt - lo) * (dt - lo) - (dt - hi) * (dt - hi)) / (dt * dt) * G[k];
   }
   return scratch;
 }
@@ -548,6 +578,17 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
   const Vec6 dgd_dD = gd > 0.0 ? Vec6(2.0 * mandel::vec(D) / gd) : Vec6::Zero();
   if (tangent)
     tangent->setZero();
+  // Rate-dependent stiffness (3.3b): the per-bin stiffness at this step's gamma_dot_eq,
+  // G_k = G_slow,k + w (G_fast,k - G_slow,k), and dG_k/dgd = (dw/dgd) (G_fast,k - G_slow,k).
+  const bool rate_stiffness = p_.rate_dependent_stiffness();
+  const double w_fast = p_.stiffness_weight(gd), dw_dgd = p_.stiffness_weight_derivative(gd);
+  // On the stack (no heap allocation per step, 7a); uninitialized unless rate-dependent.
+  std::array<Mat6, max_bins> stiffness_now;
+  if (rate_stiffness)
+    for (std::size_t k = 0; k < p_.bins(); ++k)
+      stiffness_now[k] = stiffness_[k] + w_fast * stiffness_difference_[k];
+  const Mat6* Gk = rate_stiffness ? stiffness_now.data() : stiffness_.data();
+  const bool stiffness_tangent = rate_stiffness && dw_dgd != 0.0;
 
   // Incremental rotations of the two half steps (Strang splitting: turn, load and relax, turn).
   Mat3 Q1, Q2;
@@ -625,7 +666,7 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     } else {
       local = factors_of(integrate_rates(c.age, c.age + dt, gd, perturbed, k));
     }
-    const Mat6& G = inside ? stiffness_[k] : mean_stiffness(c.age, c.age + dt, k, scratch);
+    const Mat6& G = inside ? Gk[k] : mean_stiffness(Gk, c.age, c.age + dt, k, scratch);
     // Pi / n = G : D - q gamma_dot_eq I in the cohort frame (I is frame-independent)
     const Vec6 stretching = local_stretching(c.R, D1);
     Vec6 load = G * stretching;
@@ -635,7 +676,9 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     std::size_t kv = k;
     if (any_viscosity_) {
       kv = inside && c.age + dt < upper_[k] ? k : bin_of(c.age + dt);
-      const double g = p_.stiffness_scale[k];
+      const double g = rate_stiffness ? (1.0 - w_fast) * p_.stiffness_scale[k] +
+                                            w_fast * p_.stiffness_scale_fast[k]
+                                      : p_.stiffness_scale[k];
       viscous_local = inside && kv == k && g > 0.0 ? Vec6((p_.viscosity / g) * load)
                                                    : Vec6(viscous_[kv] * stretching);
     }
@@ -660,6 +703,14 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
                     n0 * dt * (f->dpsi_dS * f->d_stress + f->dpsi_dg * f->d_population) * load;
       if (q > 0.0)
         per_gd.head<3>().array() -= n0 * dt * f->psi * q;
+      if (stiffness_tangent) { // d load / dw: the same mean of G_fast - G_slow (3.3b)
+        Mat6 scratch_difference;
+        const double a0 = c.age - dt; // the start of the step's ages (c.age is its end now)
+        const Mat6& dG = inside ? stiffness_difference_[k]
+                                : mean_stiffness(stiffness_difference_.data(), a0, a0 + dt, k,
+                                                 scratch_difference);
+        per_gd += (n0 * dt * f->psi * dw_dgd) * (dG * stretching);
+      }
       Mat6 dS = per_gd * dgd_dD.transpose() +
                 (n0 * dt * f->psi) * G * mandel::rotation(Mat3(Q1 * R0).transpose());
       if (clamp)
@@ -687,8 +738,9 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     c.age_lo = 0.0;
     c.age_hi = dt;
     const Mat3& frame = s.flow_frame; // at mid-step, like L
-    const Mat6& G = newborn_stiffness(dt, scratch);
-    Vec6 load = G * local_stretching(frame, D);
+    const Mat6& G = newborn_stiffness(Gk, dt, scratch);
+    const Vec6 newborn_stretching = local_stretching(frame, D);
+    Vec6 load = G * newborn_stretching;
     const double q = any_pressure_ ? newborn_pressure_rate(dt) : 0.0;
     if (q > 0.0)
       load.head<3>().array() -= q * gd;
@@ -705,6 +757,12 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
                         mandel::vec(p_.onset_stress);
       if (q > 0.0)
         per_gd.head<3>().array() -= 0.5 * c.n * dt * q;
+      if (stiffness_tangent) {
+        Mat6 scratch_difference;
+        per_gd += (0.5 * c.n * dt * dw_dgd) *
+                  (newborn_stiffness(stiffness_difference_.data(), dt, scratch_difference) *
+                   newborn_stretching);
+      }
       Mat6 dS =
           per_gd * dgd_dD.transpose() + (0.5 * c.n * dt) * G * mandel::rotation(frame.transpose());
       if (p_.tension_clamp)

@@ -75,7 +75,13 @@ struct Parameters {
   /// Per bin: isotropic, the per-contact shear modulus G_k (G = 2 G_k I_sym); fabric, the
   /// per-contact normal stiffness scale g_k = k_n d^2 of the fabric estimate.
   std::vector<double> stiffness_scale;
-  double tangential_ratio = 0.0; ///< fabric: k_t/k_n
+  /// Rate-dependent stiffness (docs/theory.md 3.3b; empty: none): per bin the scale at and
+  /// above the fast node rate; `stiffness_scale` then holds the scale at and below the slow
+  /// node rate, and between them the scale is linear in ln gamma_dot_eq. Constant outside the
+  /// nodes (the calibrated range, so nothing is extrapolated).
+  std::vector<double> stiffness_scale_fast;
+  double stiffness_rate_slow = 0.0, stiffness_rate_fast = 0.0; ///< the node rates [1/time]
+  double tangential_ratio = 0.0;                               ///< fabric: k_t/k_n
   /// Per bin (empty: none), q_k >= 0: collisional pressure loading, a contact of bin k gains
   /// the isotropic stress -q_k gamma_dot_eq I per unit time (approach velocities from the
   /// velocity fluctuations, ~ gamma_dot d, isotropic: docs/theory.md 3.3).
@@ -124,6 +130,19 @@ struct Parameters {
   }
   double stress_rate_slope_at(std::size_t k, double gamma_dot_eq) const {
     return short_slope(stress_rate, stress_rate_slope, k, gamma_dot_eq);
+  }
+  bool rate_dependent_stiffness() const { return !stiffness_scale_fast.empty(); }
+  /// The fast node's weight w at gamma_dot_eq: 0 at and below the slow node, 1 at and above the
+  /// fast one, ln(gd / slow) / ln(fast / slow) between; and dw/dgd (0 outside the nodes).
+  double stiffness_weight(double gamma_dot_eq) const;
+  double stiffness_weight_derivative(double gamma_dot_eq) const;
+  /// Bin k's stiffness scale at gamma_dot_eq: (1 - w) g_slow + w g_fast, or g when
+  /// rate-independent.
+  double stiffness_scale_at(std::size_t k, double gamma_dot_eq) const {
+    if (!rate_dependent_stiffness())
+      return stiffness_scale[k];
+    const double w = stiffness_weight(gamma_dot_eq);
+    return (1.0 - w) * stiffness_scale[k] + w * stiffness_scale_fast[k];
   }
   bool rate_dependent_short_rates() const {
     return !population_rate_slope.empty() || !stress_rate_slope.empty();
@@ -212,7 +231,8 @@ public:
   /// Per-contact viscous map of bin k, Mandel 6x6 (eta E_k; zero without viscosity).
   const Mat6& viscous_map(std::size_t k) const { return viscous_[k]; }
 
-  /// Per-contact stiffness of bin k as a Mandel 6x6 (d<f r>/dt = G : D in the cohort frame).
+  /// Per-contact stiffness of bin k as a Mandel 6x6 (d<f r>/dt = G : D in the cohort frame); with
+  /// a rate-dependent stiffness, at and below the slow node rate.
   const Mat6& stiffness(std::size_t k) const { return stiffness_[k]; }
 
   /// Exact integrals of the population and stress rates over ages [a0, a1] at gamma_dot_eq gd,
@@ -230,9 +250,10 @@ private:
   bool rates_age_independent(std::size_t bin, bool perturbed) const;
   /// Mean per-contact stiffness over the ages [a0, a1] a cohort passes in one step when it
   /// crosses an edge (exact for the piecewise-constant G_k); first = bin of a0.
-  const Mat6& mean_stiffness(double a0, double a1, std::size_t first, Mat6& scratch) const;
+  const Mat6& mean_stiffness(const Mat6* G, double a0, double a1, std::size_t first,
+                             Mat6& scratch) const;
   /// The same for the newborn cohort, weighted by how long each age is held in the step.
-  const Mat6& newborn_stiffness(double dt, Mat6& scratch) const;
+  const Mat6& newborn_stiffness(const Mat6* G, double dt, Mat6& scratch) const;
   /// The same two averages for the collisional pressure rates q_k.
   double mean_pressure_rate(double a0, double a1, std::size_t first) const;
   double newborn_pressure_rate(double dt) const;
@@ -246,6 +267,7 @@ private:
 
   Parameters p_;
   std::vector<Mat6> stiffness_, viscous_;
+  std::vector<Mat6> stiffness_difference_; ///< rate-dependent stiffness: G_fast,k - G_slow,k
   std::vector<double> upper_, pressure_;
   bool any_pressure_ = false, any_viscosity_ = false;
 };

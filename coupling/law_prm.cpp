@@ -99,6 +99,11 @@ std::vector<Entry> entries(const Parameters& p) {
       {"Breakage", "Perturbation force coefficient", number(p.c_f)},
       {"Loading", "Stiffness model", to_string(p.stiffness)},
       {"Loading", "Stiffness scales", list(p.stiffness_scale)},
+      {"Loading", "Stiffness scales fast", list(p.stiffness_scale_fast)},
+      {"Loading", "Stiffness node rates",
+       p.stiffness_scale_fast.empty()
+           ? std::string()
+           : list(std::vector<double>{p.stiffness_rate_slow, p.stiffness_rate_fast})},
       {"Loading", "Tangential stiffness ratio", number(p.tangential_ratio)},
       {"Loading", "Collisional pressure rates", list(p.pressure_rate)},
       {"Loading", "Contact viscosity", number(p.viscosity)},
@@ -167,7 +172,16 @@ void declare(params::Registry& r) {
             "isotropic: G_k = 2 g_k I_sym per contact; fabric: g_k [N4 + alpha (sym(D A) - "
             "N4)] from the bin's fabric A = <n n>, N4 = <n n n n>.");
   r.declare("Stiffness scales", value("Stiffness scales"), rates,
-            "g_k, one per bin [stress * volume per contact]: the calibrated stiffness scale.");
+            "g_k, one per bin [stress * volume per contact]: the calibrated stiffness scale "
+            "(with Stiffness scales fast: at and below the slow node rate).");
+  r.declare("Stiffness scales fast", value("Stiffness scales fast"),
+            Patterns::List(Patterns::Double(0.0), 0, 1000, ","),
+            "empty (rate-independent stiffness) or one g_k per bin at and above the fast node "
+            "rate; between the nodes g_k is linear in ln gamma_dot_eq (docs/theory.md 3.3b).");
+  r.declare("Stiffness node rates", value("Stiffness node rates"),
+            Patterns::List(Patterns::Double(0.0), 0, 2, ","),
+            "empty, or 'slow, fast' [1/time] with Stiffness scales fast: the shear rates "
+            "gamma_dot_eq of the two nodes, 0 < slow < fast.");
   r.declare("Tangential stiffness ratio", value("Tangential stiffness ratio"),
             Patterns::Double(0.0), "alpha = k_t/k_n of the fabric model [-].");
   r.declare("Collisional pressure rates", value("Collisional pressure rates"),
@@ -242,6 +256,23 @@ Parameters read(const params::Registry& r, const std::string& prefix) {
   p.c_f = real("Breakage/Perturbation force coefficient");
   p.stiffness = stiffness_model_from_string(get("Loading/Stiffness model"));
   p.stiffness_scale = parse_list(get("Loading/Stiffness scales"), "Loading/Stiffness scales");
+  {
+    const std::string v = get("Loading/Stiffness scales fast"),
+                      rates = get("Loading/Stiffness node rates");
+    const bool has_scales = v.find_first_not_of(" \t") != std::string::npos,
+               has_rates = rates.find_first_not_of(" \t") != std::string::npos;
+    if (has_scales != has_rates)
+      throw InputError("Loading/Stiffness node rates", rates,
+                       "'slow, fast' exactly when Stiffness scales fast is given");
+    if (has_scales) {
+      p.stiffness_scale_fast = parse_list(v, "Loading/Stiffness scales fast");
+      const std::vector<double> nodes = parse_list(rates, "Loading/Stiffness node rates");
+      if (nodes.size() != 2)
+        throw InputError("Loading/Stiffness node rates", rates, "two rates 'slow, fast'");
+      p.stiffness_rate_slow = nodes[0];
+      p.stiffness_rate_fast = nodes[1];
+    }
+  }
   p.tangential_ratio = real("Loading/Tangential stiffness ratio");
   p.viscosity = real("Loading/Contact viscosity");
   {

@@ -39,6 +39,10 @@ law::Parameters convert_law(const law::Parameters& p, const units::SIScale& scal
   q.shear_rate_min *= f(rate_d);
   for (double& g : q.stiffness_scale)
     g *= f(energy_d);
+  for (double& g : q.stiffness_scale_fast)
+    g *= f(energy_d);
+  q.stiffness_rate_slow *= f(rate_d);
+  q.stiffness_rate_fast *= f(rate_d);
   for (double& r : q.pressure_rate)
     r *= f(energy_d);
   const Dim nu_d = times(number_density_d, rate_d);

@@ -379,6 +379,61 @@ TEST(Calibration, RateDependentShortRatesAreFittedBack) {
   EXPECT_TRUE(noted);
 }
 
+TEST(Calibration, RateDependentStiffnessIsFittedBack) {
+  // docs/theory.md 3.3b, 10.1: a law whose stiffness scales at gd = 2 are 0.6-1.8 times those at
+  // gd = 0.5 (linear in ln gd between: the nodes are the slowest and fastest runs' gamma_dot_eq)
+  // gives exact data at 0.5, 1, 2; the default fit gives both nodes' scales back to 1e-6 with the
+  // spectrum fitted to round-off. Negative control: --stiffness-rates constant leaves the
+  // spectrum far above its errors (chi2/dof > 10) once they are 100 times smaller than the
+  // fixture's (at the fixture's, the unloading slopes absorb most of it: chi2/dof 0.85). The
+  // rate-independent data of the other tests
+  // come back with g_fast = g_slow (NoiseFreeDataGiveBackTheLaw runs the same default).
+  Parameters p = truth();
+  p.stiffness_scale_fast.resize(p.bins());
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    p.stiffness_scale_fast[k] = p.stiffness_scale[k] * (0.6 + 0.08 * static_cast<double>(k));
+  p.stiffness_rate_slow = std::hypot(0.5, p.shear_rate_min);
+  p.stiffness_rate_fast = std::hypot(2.0, p.shear_rate_min);
+  const std::vector<CalibrationRun> runs = exact_runs(p);
+  const Calibration c = calibrate(runs);
+  const Parameters& q = c.parameters;
+  ASSERT_TRUE(c.rate_dependent_stiffness);
+  ASSERT_TRUE(q.rate_dependent_stiffness());
+  EXPECT_EQ(q.stiffness_rate_slow, p.stiffness_rate_slow);
+  EXPECT_EQ(q.stiffness_rate_fast, p.stiffness_rate_fast);
+  for (std::size_t k = 0; k < p.bins(); ++k) {
+    EXPECT_NEAR(q.stiffness_scale[k], p.stiffness_scale[k], 1e-6 * p.stiffness_scale[k]) << k;
+    EXPECT_NEAR(q.stiffness_scale_fast[k], p.stiffness_scale_fast[k],
+                1e-6 * p.stiffness_scale_fast[k])
+        << k;
+    EXPECT_GT(c.stiffness_scale_fast_error[k], 0.0) << k;
+  }
+  EXPECT_LT(c.residuals[4].per_dof(), 1e-10);
+  EXPECT_NE(c.report.find("g_k at the slowest -> fastest run"), std::string::npos);
+  {
+    const std::string file = ::testing::TempDir() + "rate_dependent_stiffness.prm";
+    std::ofstream(file) << calibrated_prm(c);
+    EXPECT_TRUE(read_file(file) == q);
+  }
+  // At these errors (0.3-3%) the constant law absorbs much of it in its unloading slopes (its
+  // chi2/dof is ~0.9); with the spectrum 100 times more precise it cannot.
+  std::vector<CalibrationRun> precise = runs;
+  for (CalibrationRun& r : precise)
+    for (Mat3& e : r.S_error)
+      e *= 0.01;
+  CalibrationOptions constant;
+  constant.rate_dependent_stiffness = false;
+  const Calibration plain = calibrate(precise, constant);
+  EXPECT_LT(calibrate(precise).residuals[4].per_dof(), 1e-8);
+  EXPECT_FALSE(plain.parameters.rate_dependent_stiffness());
+  std::printf("rate-dependent stiffness: spectrum chi2/dof %.3g (interpolated) vs %.3g "
+              "(constant)\n",
+              c.residuals[4].per_dof(), plain.residuals[4].per_dof());
+  EXPECT_GT(plain.residuals[4].per_dof(), 10.0);
+  // One shear rate: nothing to interpolate.
+  EXPECT_FALSE(calibrate({runs[1]}).rate_dependent_stiffness);
+}
+
 TEST(FlowCurve, QuasiStaticFormationKeepsTheLongAgePopulationBounded) {
   // docs/theory.md 3.4, 10.7: the long bins break at gamma_dot_eq / c_s (Eq. 23), so the steady
   // long-age population is nu(gd) x (survival of the short bins) x c_s / gd. With the fitted

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -760,5 +761,94 @@ TEST(ShortRates, TangentMatchesFiniteDifferences) {
   EXPECT_THROW(bad.validate(), InputError);
   bad = p;
   bad.population_rate_slope[1] = std::nan("");
+  EXPECT_THROW(bad.validate(), InputError);
+}
+
+TEST(RateDependentStiffness, IsTheConstantLawAtTheInterpolatedScale) {
+  // docs/theory.md 3.3b: under a constant L every step has the same gamma_dot_eq, so the law
+  // with a slow and a fast node is, step for step, the rate-independent law whose scales are
+  // g_k(gd) = (1 - w) g_slow + w g_fast, w = ln(gd/slow)/ln(fast/slow) clamped to [0, 1]. Checked
+  // for the full law (fabric, dashpots, collisional pressure, newborn cohorts, merging) below,
+  // between and above the nodes, and for one loaded cohort against the closed form.
+  Parameters p = full_law();
+  p.viscosity = 0.3;
+  p.pressure_rate.assign(p.bins(), 0.02);
+  p.stiffness_scale_fast.resize(p.bins());
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    p.stiffness_scale_fast[k] = 0.5 + 0.7 * static_cast<double>(k);
+  p.stiffness_rate_slow = 0.05;
+  p.stiffness_rate_fast = 0.5;
+  const Law law(p);
+  for (double rate : {0.01, 0.2, 2.0}) {
+    const Mat3 L = shear(rate);
+    const double gd = equivalent_shear_rate(sym(L), p.shear_rate_min);
+    const double w = p.stiffness_weight(gd);
+    EXPECT_DOUBLE_EQ(w, std::clamp(std::log(gd / 0.05) / std::log(10.0), 0.0, 1.0)) << rate;
+    Parameters q = p;
+    q.stiffness_scale_fast.clear();
+    for (std::size_t k = 0; k < p.bins(); ++k)
+      q.stiffness_scale[k] = p.stiffness_scale_at(k, gd);
+    const Law constant(q);
+    State a = law.initial_state(), b = constant.initial_state();
+    advance(law, a, L, 0.004 / rate, 10.0 / rate, false); // strain 10 in 2500 steps
+    advance(constant, b, L, 0.004 / rate, 10.0 / rate, false);
+    const double e = relative(law.stress(a), constant.stress(b));
+    std::printf("rate-dependent stiffness at gamma_dot %g (w = %.3f): relative difference %.2e\n",
+                rate, w, e);
+    EXPECT_LT(e, 1e-12) << rate;
+    // Negative control: the slow node's scales alone.
+    if (w > 0.0) {
+      Parameters slow = p;
+      slow.stiffness_scale_fast.clear();
+      const Law s_law(slow);
+      State c = s_law.initial_state();
+      advance(s_law, c, L, 0.004 / rate, 10.0 / rate, false);
+      EXPECT_GT(relative(law.stress(a), s_law.stress(c)), 0.05) << rate;
+    }
+  }
+  // One loaded cohort (isotropic, G = g(gd)) against the closed form at any step.
+  Parameters one = single_bin(0.3, 0.7, 1.5);
+  one.stiffness_scale_fast = {4.0};
+  const double gd = equivalent_shear_rate(stretching, one.shear_rate_min);
+  one.stiffness_rate_slow = 0.5 * gd;
+  one.stiffness_rate_fast = 4.0 * gd;
+  const double G = 1.5 + (4.0 - 1.5) * std::log(2.0) / std::log(8.0);
+  EXPECT_NEAR(one.stiffness_scale_at(0, gd), G, 1e-14);
+  const Law single(one);
+  for (double dt : {1e-3, 0.1, 1.0, 10.0}) {
+    const double e = loaded_cohort_error(single, 0.3, 0.7, G, 2.0, dt);
+    EXPECT_LT(e, 1e-12) << "dt " << dt;
+  }
+}
+
+TEST(RateDependentStiffness, TangentMatchesFiniteDifferences) {
+  // The tangent's dG_k/d gamma_dot_eq = (dw/dgd)(G_fast - G_slow) through d gamma_dot_eq / dD,
+  // with dashpots and collisional pressure: nodes around the test's gamma_dot_eq ~ 0.2 (the
+  // derivative acts), and both below it (w = 1, none).
+  Parameters p = full_law();
+  p.tension_clamp = false;
+  p.viscosity = 0.3;
+  p.pressure_rate.assign(p.bins(), 0.02);
+  p.stiffness_scale_fast.resize(p.bins());
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    p.stiffness_scale_fast[k] = 3.0 - 0.15 * static_cast<double>(k);
+  p.stiffness_rate_slow = 0.05;
+  p.stiffness_rate_fast = 0.5;
+  expect_tangent_matches_finite_differences(p, "tangent (rate-dependent stiffness)");
+  p.stiffness_rate_slow = 0.01;
+  p.stiffness_rate_fast = 0.1;
+  expect_tangent_matches_finite_differences(p, "tangent (rate-dependent stiffness, above)");
+  // Bad input: a size, a negative scale, nodes out of order.
+  Parameters bad = p;
+  bad.stiffness_scale_fast.pop_back();
+  EXPECT_THROW(bad.validate(), InputError);
+  bad = p;
+  bad.stiffness_scale_fast[2] = -1.0;
+  EXPECT_THROW(bad.validate(), InputError);
+  bad = p;
+  bad.stiffness_rate_fast = bad.stiffness_rate_slow;
+  EXPECT_THROW(bad.validate(), InputError);
+  bad = p;
+  bad.stiffness_rate_slow = 0.0;
   EXPECT_THROW(bad.validate(), InputError);
 }

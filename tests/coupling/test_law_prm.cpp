@@ -118,6 +118,21 @@ TEST(LawPrm, RoundTripKeepsEveryParameter) {
   EXPECT_TRUE(parse(oldest).stress_rate_slope.empty());
   EXPECT_EQ(parse(oldest).slope_limit_rate, 0.0);
   EXPECT_TRUE(parse(to_prm(Parameters::example())).stress_rate_slope.empty());
+  // The rate-dependent stiffness (3.3b): the fast node's scales and the two node rates, read
+  // back exactly; a file without the keys (written before them) is rate-independent.
+  p.stiffness_scale_fast.assign(p.bins(), 0.0);
+  p.stiffness_scale_fast[3] = 7.25;
+  p.stiffness_rate_slow = 0.0125;
+  p.stiffness_rate_fast = 0.2;
+  EXPECT_TRUE(parse(to_prm(p)) == p);
+  std::string before = to_prm(p);
+  for (const char* key : {"  set Stiffness scales fast", "  set Stiffness node rates"}) {
+    const std::size_t k = before.find(key);
+    ASSERT_NE(k, std::string::npos) << key;
+    before.erase(k, before.find('\n', k) - k + 1);
+  }
+  EXPECT_FALSE(parse(before).rate_dependent_stiffness());
+  EXPECT_FALSE(parse(to_prm(Parameters::example())).rate_dependent_stiffness());
 }
 
 TEST(LawPrm, BadEntriesGiveOneLineInputErrors) {
@@ -150,6 +165,17 @@ TEST(LawPrm, BadEntriesGiveOneLineInputErrors) {
                                     v + "\nend\n");
     EXPECT_NE(cS.find("'Breakage/Long-age stress Weissenberg number'"), std::string::npos) << cS;
     EXPECT_EQ(cS.find('\n'), std::string::npos);
+  }
+  // Fast stiffness scales without node rates, node rates out of order, a wrong count.
+  const std::string scales = "subsection Loading\n set Stiffness scales fast = "
+                             "1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1\n";
+  for (const std::string& bad :
+       {scales + "end\n", scales + " set Stiffness node rates = 0.2, 0.1\nend\n",
+        std::string("subsection Loading\n set Stiffness scales fast = 1, 2\n set Stiffness node "
+                    "rates = 0.1, 0.2\nend\n")}) {
+    const std::string e = error_of(bad);
+    EXPECT_NE(e.find("'Loading/Stiffness"), std::string::npos) << e;
+    EXPECT_EQ(e.find('\n'), std::string::npos) << e;
   }
   const std::string q =
       error_of("subsection Loading\n set Collisional pressure rates = 1, 2\nend\n");

@@ -54,6 +54,12 @@ law::Parameters test_law() {
   p.population_rate_slope = {0.0, 100.0, -50.0, 20.0, 5.0, -5.0, 3.0};
   p.stress_rate_slope = {10.0, 200.0, 30.0, -40.0, 8.0, -4.0, 1.0};
   p.slope_limit_rate = 0.1;
+  // Rate-dependent stiffness (3.3b) with nodes around gamma_dot_eq ~ 0.3.
+  p.stiffness_scale_fast.assign(p.bins(), 0.0);
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    p.stiffness_scale_fast[k] = 2.0 + 0.1 * static_cast<double>(k);
+  p.stiffness_rate_slow = 0.1;
+  p.stiffness_rate_fast = 1.0;
   return p;
 }
 
@@ -111,6 +117,8 @@ TEST(LawUnits, RoundTripAndDimensionlessParametersUnchanged) {
   EXPECT_EQ(si.population_rate_slope, p.population_rate_slope); // breaks per unit strain
   EXPECT_EQ(si.stress_rate_slope, p.stress_rate_slope);
   EXPECT_NEAR(si.slope_limit_rate * s.time_unit_s, p.slope_limit_rate, 1e-15);
+  EXPECT_NEAR(si.stiffness_rate_fast * s.time_unit_s, p.stiffness_rate_fast, 1e-15);
+  EXPECT_NEAR(back.stiffness_scale_fast[2] / p.stiffness_scale_fast[2], 1.0, 1e-15);
   EXPECT_TRUE(si.fabric == p.fabric);
   EXPECT_NEAR(si.partition.upper(0) / p.partition.upper(0), s.time_unit_s, 1e-15 * s.time_unit_s);
   EXPECT_NEAR(si.stiffness_scale[3] / p.stiffness_scale[3], s.unit(Quantity::energy),
@@ -179,7 +187,13 @@ TEST(LawUnits, LawIsInvariantUnderTheConversion) {
        }},
       {"onset stress", [&](law::Parameters& q) { q.onset_stress = p.onset_stress; }},
       {"contact viscosity", [&](law::Parameters& q) { q.viscosity = p.viscosity; }},
-      {"slope limit rate", [&](law::Parameters& q) { q.slope_limit_rate = p.slope_limit_rate; }}};
+      {"slope limit rate", [&](law::Parameters& q) { q.slope_limit_rate = p.slope_limit_rate; }},
+      {"fast stiffness scales",
+       [&](law::Parameters& q) { q.stiffness_scale_fast = p.stiffness_scale_fast; }},
+      {"stiffness node rates", [&](law::Parameters& q) {
+         q.stiffness_rate_slow = p.stiffness_rate_slow;
+         q.stiffness_rate_fast = p.stiffness_rate_fast;
+       }}};
   for (const auto& [name, revert] : undo) {
     law::Parameters wrong = si;
     revert(wrong);
