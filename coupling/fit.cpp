@@ -962,6 +962,63 @@ SpectrumRows spectrum_rows(const std::vector<CalibrationRun>& runs) {
 
 } // namespace
 
+RunScatter replicate_scatter(const std::vector<CalibrationRun>& runs) {
+  RunScatter r;
+  std::vector<bool> used(runs.size(), false);
+  double ss[2] = {0.0, 0.0}, jack[2] = {0.0, 0.0};
+  std::size_t dof = 0;
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    if (used[i])
+      continue;
+    std::vector<std::size_t> group;
+    for (std::size_t j = i; j < runs.size(); ++j)
+      if (!used[j] &&
+          std::abs(runs[j].shear_rate - runs[i].shear_rate) <= 1e-9 * runs[i].shear_rate) {
+        group.push_back(j);
+        used[j] = true;
+      }
+    if (group.size() < 2)
+      continue;
+    // Per run: total sigma_xz and pressure of the spectrum, their variances (bins independent)
+    std::vector<std::array<double, 2>> x, var;
+    for (std::size_t j : group) {
+      const CalibrationRun& run = runs[j];
+      std::array<double, 2> v{0.0, 0.0}, e{0.0, 0.0};
+      for (std::size_t k = 0; k < run.S.size(); ++k) {
+        const Mat3 &S = run.S[k], &E = run.S_error[k];
+        v[0] += 0.5 * (S(0, 2) + S(2, 0));
+        v[1] -= S.trace() / 3.0;
+        e[0] += 0.25 * (E(0, 2) * E(0, 2) + E(2, 0) * E(2, 0));
+        e[1] += (E(0, 0) * E(0, 0) + E(1, 1) * E(1, 1) + E(2, 2) * E(2, 2)) / 9.0;
+      }
+      x.push_back(v);
+      var.push_back(e);
+    }
+    for (int q = 0; q < 2; ++q) {
+      double mean = 0.0;
+      for (const auto& v : x)
+        mean += v[std::size_t(q)] / double(x.size());
+      for (std::size_t a = 0; a < x.size(); ++a) {
+        ss[q] += std::pow((x[a][std::size_t(q)] - mean) / mean, 2);
+        jack[q] += var[a][std::size_t(q)] / (mean * mean);
+      }
+    }
+    dof += group.size() - 1;
+    r.runs += group.size();
+    ++r.groups;
+  }
+  if (r.groups == 0)
+    return r;
+  const double n = double(r.runs);
+  const double s2x = std::max(0.0, ss[0] / double(dof) - jack[0] / n),
+               s2p = std::max(0.0, ss[1] / double(dof) - jack[1] / n);
+  r.shear = std::sqrt(s2x);
+  r.pressure = std::sqrt(s2p);
+  r.value = std::sqrt(0.5 * (s2x + s2p));
+  r.jackknife = std::sqrt(jack[0] / n);
+  return r;
+}
+
 Calibration calibrate(const std::vector<CalibrationRun>& runs, const CalibrationOptions& o) {
   if (runs.empty())
     throw InputError("enduring fit: no run files given");
@@ -1373,6 +1430,51 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
 
   // ---- stage 2: the spectrum, NNLS in (g_k, onset rays)
   const SpectrumRows data = spectrum_rows(runs);
+  // The run-to-run scatter (10.9): a relative error s common to all of one run's spectrum.
+  c.replicates = replicate_scatter(runs);
+  c.run_scatter = o.run_scatter < 0.0 ? c.replicates.value : o.run_scatter;
+  struct RunWhitening {
+    long start = 0, rows = 0;
+    Eigen::VectorXd unit; // u / |u|
+    double alpha = 0.0;   // 1/sqrt(1 + s^2 |u|^2) - 1
+  };
+  std::vector<RunWhitening> whitening;
+  // u is the model's, not the data's: with the data's the fit shrinks the whole law (halved on
+  // the paper tier's runs: a run's level is nearly free, and a smaller model has a smaller
+  // absolute misfit; D'Agostini's bias). The model is the fit without the scatter ("t0").
+  std::vector<SteadySpectrum> t0_model;
+  if (c.run_scatter > 0.0) {
+    CalibrationOptions plain = o;
+    plain.run_scatter = 0.0;
+    const Calibration t0 = calibrate(runs, plain);
+    for (const CalibrationRun& r : runs)
+      t0_model.push_back(spectrum_of(t0.parameters, r.shear_rate, t0.unit_stiffness));
+  }
+  for (std::size_t i = 0; i < data.rows.size();) {
+    RunWhitening w;
+    w.start = long(i);
+    const std::size_t run = data.rows[i].run;
+    while (i < data.rows.size() && data.rows[i].run == run)
+      ++i;
+    w.rows = long(i) - w.start;
+    w.unit.resize(w.rows);
+    for (long r = 0; r < w.rows; ++r) {
+      const auto& row = data.rows[std::size_t(w.start + r)];
+      if (t0_model.empty()) {
+        w.unit(r) = row.value / row.sigma;
+      } else {
+        const Mat3& S = t0_model[run].S[row.bin];
+        const int a = comp_i[row.comp], b = comp_j[row.comp];
+        w.unit(r) = 0.5 * (S(a, b) + S(b, a)) / row.sigma;
+      }
+    }
+    const double norm = w.unit.norm();
+    if (c.run_scatter > 0.0 && norm > 0.0) {
+      w.unit /= norm;
+      w.alpha = 1.0 / std::sqrt(1.0 + c.run_scatter * c.run_scatter * norm * norm) - 1.0;
+    }
+    whitening.push_back(std::move(w));
+  }
   if (data.rows.size() < nlin)
     throw InputError(runs[0].source + ": /age_statistics/spectrum/S",
                      std::to_string(data.rows.size()) + " usable components",
@@ -1444,6 +1546,17 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
       A.block(i, long(2 * K), 1, long(nray)) = f * B.onset.row(mr) * ray_vecs;
       A(i, visc_col) = o.fit_viscosity ? f * B.viscous(mr) : 0.0;
       b(i) = row.value / row.sigma;
+    }
+    // The run-to-run scatter (10.9): each run's rows whitened by (I + s^2 u u^T)^(-1/2), u its
+    // data over their errors, i.e. x -> x + alpha (u^T x / |u|^2) u.
+    for (const RunWhitening& w : whitening) {
+      if (w.alpha == 0.0)
+        continue;
+      auto Ab = A.middleRows(w.start, w.rows);
+      const Eigen::RowVectorXd proj = w.unit.transpose() * Ab;
+      Ab += w.alpha * w.unit * proj;
+      auto bb = b.segment(w.start, w.rows);
+      bb += (w.alpha * w.unit.dot(bb)) * w.unit;
     }
   };
   // Variable projection (docs/theory.md 10.1): for given unloading rates u_k and 1/c_S the
@@ -1920,6 +2033,18 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   rep << "  stage 2: " << (c.fit_unloading ? "unloading rates fitted" : "no unloading rates")
       << ", " << c.iterations << " Levenberg-Marquardt iterations, " << c.unresolved_directions
       << " parameter combinations not constrained by the data (singular value < 1e-8)\n";
+  if (c.replicates.groups > 0)
+    rep << "  run-to-run scatter from " << c.replicates.runs << " runs at " << c.replicates.groups
+        << " shear rate(s): sigma_xz " << show(100.0 * c.replicates.shear, 3) << "%, pressure "
+        << show(100.0 * c.replicates.pressure, 3) << "% beyond the runs' own jackknife ("
+        << show(100.0 * c.replicates.jackknife, 3) << "% on sigma_xz)\n";
+  rep << "  common relative error of each run's spectrum (run-to-run scatter, docs/theory.md "
+         "10.9): "
+      << (c.run_scatter > 0.0
+              ? show(100.0 * c.run_scatter, 3) + "%"
+              : std::string(c.replicates.groups > 0 ? "none (--run-scatter none)"
+                                                    : "none (no replicate runs at one shear rate)"))
+      << "\n";
   rep << "  formation nu = " << show(p.formation_coefficient, 5) << " (+- "
       << show(c.formation_coefficient_error, 3) << ") gamma_dot_eq^"
       << show(p.formation_exponent, 4) << " (+- " << show(c.formation_exponent_error, 3)

@@ -133,6 +133,11 @@ struct CalibrationOptions {
   /// and at the fastest run, linear in ln gamma_dot_eq between them, constant outside; false,
   /// or one shear rate: one g_k per bin.
   bool rate_dependent_stiffness = true;
+  /// Run-to-run scatter (docs/theory.md 10.9): a relative error common to all of one run's
+  /// spectrum (its level: the packing differs between runs, which the run's own jackknife
+  /// cannot see). < 0: estimated from runs at equal shear rates (replicate_scatter; 0 without
+  /// replicates); 0: none; > 0: this value.
+  double run_scatter = -1.0;
   /// Short-age stress-loss rate = the rate above + a fitted unloading rate u_k >= 0 (false:
   /// u_k = 0, the closure before the unloading rates).
   bool fit_unloading = true;
@@ -187,6 +192,17 @@ struct Residual {
   double per_dof() const;
 };
 
+/// The run-to-run scatter of steady runs at equal shear rates (docs/theory.md 10.9): per
+/// quantity (total sigma_xz and pressure of the spectrum), the pooled variance of the runs'
+/// relative deviations from their group's mean, less the mean relative jackknife variance,
+/// s^2 = sum (x_i - mean)^2/mean^2 / sum (n_g - 1) - mean(sigma_i^2/mean^2) (clamped at 0);
+/// value = sqrt of the two variances' mean. groups: rates with two or more runs.
+struct RunScatter {
+  double value = 0.0, shear = 0.0, pressure = 0.0;
+  double jackknife = 0.0; ///< the runs' mean relative jackknife error of sigma_xz
+  std::size_t groups = 0, runs = 0;
+};
+
 struct Calibration {
   Parameters parameters; ///< the calibrated law (validated)
   /// The fitted parameter vector: short population rates, short stress-loss rates through
@@ -207,6 +223,8 @@ struct Calibration {
   /// fast) at stiffness_rate_fast, the slow one at stiffness_rate_slow (gamma_dot_eq).
   bool rate_dependent_stiffness = false;
   double stiffness_rate_slow = 0.0, stiffness_rate_fast = 0.0;
+  double run_scatter = 0.0; ///< the common relative error of each run's spectrum (10.9)
+  RunScatter replicates;    ///< what the replicates measured (groups = 0: none)
   bool fit_unloading = true, fit_stress_weissenberg = true, fit_pressure = true; ///< options
   std::string c_p_source;                ///< CalibrationOptions::c_p_source
   std::size_t iterations = 0;            ///< Levenberg-Marquardt iterations of stage 2
@@ -253,6 +271,8 @@ struct Calibration {
   /// The human-readable fit report (residual per quantity, per-bin table, noise-limited bins).
   std::string report;
 };
+
+RunScatter replicate_scatter(const std::vector<CalibrationRun>& runs);
 
 /// Fits the law to one or several runs (different shear rates). Throws InputError if the runs
 /// cannot be combined (different partitions) or lack what a parameter needs (no long-age

@@ -19,7 +19,9 @@
 // docs/theory.md 10.1), --slope-limit fastest|none (default none: a falling short rate is
 // extrapolated linearly beyond the fastest run, clamped at 0), --stiffness-rates
 // interpolated|constant (default interpolated: stiffness scales at the slowest and fastest run,
-// linear in ln gamma_dot_eq between them, docs/theory.md 3.3b), --quiet.
+// linear in ln gamma_dot_eq between them, docs/theory.md 3.3b), --run-scatter
+// replicates|none|X (a relative error common to each run's spectrum: from runs at equal shear
+// rates, the default, none, or X; docs/theory.md 10.9), --quiet.
 #include "common/error.hpp"
 #include "common/hdf5.hpp"
 #include "coupling/fit.hpp"
@@ -127,6 +129,18 @@ int fit_main(const std::vector<std::string>& args) {
         o.short_rate_slopes = either("linear", "constant");
       } else if (a == "--slope-limit") {
         o.slope_limit_at_fastest = either("fastest", "none");
+      } else if (a == "--run-scatter") {
+        const std::string v = value();
+        if (v == "replicates")
+          o.run_scatter = -1.0;
+        else if (v == "none")
+          o.run_scatter = 0.0;
+        else {
+          char* end = nullptr;
+          o.run_scatter = std::strtod(v.c_str(), &end);
+          if (v.empty() || *end != '\0' || !(o.run_scatter > 0.0 && o.run_scatter < 10.0))
+            throw InputError(a, v, "'replicates', 'none' or a relative error in (0, 10)");
+        }
       } else if (a == "--stiffness-rates") {
         o.rate_dependent_stiffness = either("interpolated", "constant");
       } else if (a == "--quiet")

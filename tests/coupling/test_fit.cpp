@@ -434,6 +434,57 @@ TEST(Calibration, RateDependentStiffnessIsFittedBack) {
   EXPECT_FALSE(calibrate({runs[1]}).rate_dependent_stiffness);
 }
 
+TEST(Calibration, RunToRunScatterFromReplicatesWeightsEachRunsLevel) {
+  // docs/theory.md 10.9: two replicate runs per rate whose whole spectra are 8% above and below
+  // the truth (a run-level fluctuation the runs' own errors, 0.3-3% per bin, do not contain).
+  // replicate_scatter measures it: per quantity sum (x - mean)^2/mean^2 over one degree of
+  // freedom per pair = 2 (0.08)^2, less the runs' relative jackknife variance, so s ~ 0.113.
+  // The default fit then treats each run's level as uncertain by s: it recovers the truth's
+  // steady sigma_xz and pressure at every rate to 1% (the pairs' mean is the truth) with a
+  // spectrum chi2/dof < 1.5 (0.007: the shapes are exact). Negative control: --run-scatter
+  // none, chi2/dof > 5 (7.7).
+  const Parameters p = truth();
+  std::vector<CalibrationRun> runs;
+  for (const CalibrationRun& r : exact_runs(p))
+    for (double f : {1.08, 0.92}) {
+      CalibrationRun x = r;
+      for (Mat3& S : x.S)
+        S *= f;
+      runs.push_back(x);
+    }
+  const RunScatter rs = replicate_scatter(runs);
+  std::printf("replicates: %zu groups of %zu runs, scatter %.4f (sigma_xz %.4f, pressure %.4f), "
+              "jackknife %.4f\n",
+              rs.groups, rs.runs, rs.value, rs.shear, rs.pressure, rs.jackknife);
+  EXPECT_EQ(rs.groups, 3u);
+  EXPECT_EQ(rs.runs, 6u);
+  // The pressure is well measured (its jackknife is < 1% of the total); the fixture's total
+  // sigma_xz nearly cancels between the bins (-3e-4 at gd = 1), so its relative scatter is not
+  // (jackknife 7%), and the estimate subtracts that.
+  EXPECT_NEAR(rs.pressure, std::sqrt(2.0) * 0.08, 0.002);
+  EXPECT_LE(rs.shear, std::sqrt(2.0) * 0.08);
+  EXPECT_NEAR(rs.value, std::sqrt(0.5 * (rs.shear * rs.shear + rs.pressure * rs.pressure)), 1e-15);
+  EXPECT_EQ(replicate_scatter(exact_runs(p)).groups, 0u); // no replicates
+  const Calibration c = calibrate(runs);
+  EXPECT_NEAR(c.run_scatter, rs.value, 1e-15);
+  CalibrationOptions none;
+  none.run_scatter = 0.0;
+  const Calibration plain = calibrate(runs, none);
+  std::printf("spectrum chi2/dof: with the run-to-run scatter %.3g, without %.3g\n",
+              c.residuals[4].per_dof(), plain.residuals[4].per_dof());
+  EXPECT_LT(c.residuals[4].per_dof(), 1.5);
+  EXPECT_GT(plain.residuals[4].per_dof(), 5.0);
+  for (double gd : {0.5, 1.0, 2.0}) {
+    const SteadySpectrum t = steady_spectrum(p, gd), f = steady_spectrum(c.parameters, gd);
+    const double xz = t.total()(0, 2), pr = -t.total().trace() / 3.0;
+    std::printf("gd %g: sigma_xz %.5g (truth %.5g), pressure %.5g (truth %.5g)\n", gd,
+                f.total()(0, 2), xz, -f.total().trace() / 3.0, pr);
+    EXPECT_NEAR(f.total()(0, 2), xz, 0.01 * std::abs(xz)) << gd;
+    EXPECT_NEAR(-f.total().trace() / 3.0, pr, 0.01 * pr) << gd;
+  }
+  EXPECT_NE(c.report.find("run-to-run scatter from 6 runs at 3 shear rate(s)"), std::string::npos);
+}
+
 TEST(FlowCurve, QuasiStaticFormationKeepsTheLongAgePopulationBounded) {
   // docs/theory.md 3.4, 10.7: the long bins break at gamma_dot_eq / c_s (Eq. 23), so the steady
   // long-age population is nu(gd) x (survival of the short bins) x c_s / gd. With the fitted

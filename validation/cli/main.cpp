@@ -100,6 +100,8 @@ const std::vector<Command>& commands() {
        "                                   (default none)\n"
        "  --stiffness-rates interpolated|constant  stiffness scales at the slowest and fastest\n"
        "                                   run, ln-linear between (default interpolated)\n"
+       "  --run-scatter replicates|none|X  a relative error common to each run's spectrum\n"
+       "                                   (default: from runs at equal shear rates)\n"
        "  --perturbed RUN.h5               c_p, c_f from a stop-then-kicks run (Eqs. 24-28)\n"
        "  --perturbed-min-age A            youngest age of its hazard fit (default 1)\n"
        "  --c-p X, --c-f X                 Eqs. 24-25 given instead\n"
