@@ -130,14 +130,16 @@ struct CalibrationOptions {
   /// limit rate`); false, linear beyond it too (clamped at 0).
   bool slope_limit_at_fastest = false;
   /// Stiffness scales that depend on the shear rate (docs/theory.md 3.3b): g_k at the slowest
-  /// and at the fastest run, linear in ln gamma_dot_eq between them, constant outside; false,
-  /// or one shear rate: one g_k per bin.
-  bool rate_dependent_stiffness = true;
+  /// and at the fastest run, linear in ln gamma_dot_eq between them, constant outside; false
+  /// (the default: on the quick tier it deepens the flow curve's dip and the Couette cell loses
+  /// ellipticity), or one shear rate: one g_k per bin.
+  bool rate_dependent_stiffness = false;
   /// Run-to-run scatter (docs/theory.md 10.9): a relative error common to all of one run's
   /// spectrum (its level: the packing differs between runs, which the run's own jackknife
   /// cannot see). < 0: estimated from runs at equal shear rates (replicate_scatter; 0 without
-  /// replicates); 0: none; > 0: this value.
-  double run_scatter = -1.0;
+  /// replicates); 0: none (the default: one replicate pair, as on the quick tier, is one degree
+  /// of freedom, and the levels it frees wreck the fit there); > 0: this value.
+  double run_scatter = 0.0;
   /// Short-age stress-loss rate = the rate above + a fitted unloading rate u_k >= 0 (false:
   /// u_k = 0, the closure before the unloading rates).
   bool fit_unloading = true;

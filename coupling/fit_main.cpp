@@ -18,10 +18,10 @@
 // linear|constant (default linear: short-age rates r0 + r1 gamma_dot_eq across the runs,
 // docs/theory.md 10.1), --slope-limit fastest|none (default none: a falling short rate is
 // extrapolated linearly beyond the fastest run, clamped at 0), --stiffness-rates
-// interpolated|constant (default interpolated: stiffness scales at the slowest and fastest run,
-// linear in ln gamma_dot_eq between them, docs/theory.md 3.3b), --run-scatter
+// interpolated|constant (default constant; interpolated: stiffness scales at the slowest and
+// fastest run, linear in ln gamma_dot_eq between them, docs/theory.md 3.3b), --run-scatter
 // replicates|none|X (a relative error common to each run's spectrum: from runs at equal shear
-// rates, the default, none, or X; docs/theory.md 10.9), --quiet.
+// rates, none (the default), or X; docs/theory.md 10.9), --quiet.
 #include "common/error.hpp"
 #include "common/hdf5.hpp"
 #include "coupling/fit.hpp"

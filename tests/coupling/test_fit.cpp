@@ -382,12 +382,11 @@ TEST(Calibration, RateDependentShortRatesAreFittedBack) {
 TEST(Calibration, RateDependentStiffnessIsFittedBack) {
   // docs/theory.md 3.3b, 10.1: a law whose stiffness scales at gd = 2 are 0.6-1.8 times those at
   // gd = 0.5 (linear in ln gd between: the nodes are the slowest and fastest runs' gamma_dot_eq)
-  // gives exact data at 0.5, 1, 2; the default fit gives both nodes' scales back to 1e-6 with the
-  // spectrum fitted to round-off. Negative control: --stiffness-rates constant leaves the
-  // spectrum far above its errors (chi2/dof > 10) once they are 100 times smaller than the
-  // fixture's (at the fixture's, the unloading slopes absorb most of it: chi2/dof 0.85). The
-  // rate-independent data of the other tests
-  // come back with g_fast = g_slow (NoiseFreeDataGiveBackTheLaw runs the same default).
+  // gives exact data at 0.5, 1, 2; --stiffness-rates interpolated gives both nodes' scales back
+  // to 1e-6 with the spectrum fitted to round-off. Negative control: --stiffness-rates constant
+  // (the default) leaves the spectrum far above its errors (chi2/dof > 10) once they are 100
+  // times smaller than the fixture's (at the fixture's, the unloading slopes absorb most of it:
+  // chi2/dof 0.85).
   Parameters p = truth();
   p.stiffness_scale_fast.resize(p.bins());
   for (std::size_t k = 0; k < p.bins(); ++k)
@@ -395,7 +394,9 @@ TEST(Calibration, RateDependentStiffnessIsFittedBack) {
   p.stiffness_rate_slow = std::hypot(0.5, p.shear_rate_min);
   p.stiffness_rate_fast = std::hypot(2.0, p.shear_rate_min);
   const std::vector<CalibrationRun> runs = exact_runs(p);
-  const Calibration c = calibrate(runs);
+  CalibrationOptions interpolated;
+  interpolated.rate_dependent_stiffness = true;
+  const Calibration c = calibrate(runs, interpolated);
   const Parameters& q = c.parameters;
   ASSERT_TRUE(c.rate_dependent_stiffness);
   ASSERT_TRUE(q.rate_dependent_stiffness());
@@ -424,14 +425,17 @@ TEST(Calibration, RateDependentStiffnessIsFittedBack) {
   CalibrationOptions constant;
   constant.rate_dependent_stiffness = false;
   const Calibration plain = calibrate(precise, constant);
-  EXPECT_LT(calibrate(precise).residuals[4].per_dof(), 1e-8);
+  EXPECT_LT(calibrate(precise, interpolated).residuals[4].per_dof(), 1e-8);
   EXPECT_FALSE(plain.parameters.rate_dependent_stiffness());
   std::printf("rate-dependent stiffness: spectrum chi2/dof %.3g (interpolated) vs %.3g "
               "(constant)\n",
               c.residuals[4].per_dof(), plain.residuals[4].per_dof());
   EXPECT_GT(plain.residuals[4].per_dof(), 10.0);
   // One shear rate: nothing to interpolate.
-  EXPECT_FALSE(calibrate({runs[1]}).rate_dependent_stiffness);
+  EXPECT_FALSE(calibrate({runs[1]}, interpolated).rate_dependent_stiffness);
+  // The default is the rate-independent stiffness (docs/theory.md 3.3b: on the quick tier the
+  // interpolation deepens the flow curve's dip).
+  EXPECT_FALSE(calibrate(runs).rate_dependent_stiffness);
 }
 
 TEST(Calibration, RunToRunScatterFromReplicatesWeightsEachRunsLevel) {
@@ -439,10 +443,10 @@ TEST(Calibration, RunToRunScatterFromReplicatesWeightsEachRunsLevel) {
   // the truth (a run-level fluctuation the runs' own errors, 0.3-3% per bin, do not contain).
   // replicate_scatter measures it: per quantity sum (x - mean)^2/mean^2 over one degree of
   // freedom per pair = 2 (0.08)^2, less the runs' relative jackknife variance, so s ~ 0.113.
-  // The default fit then treats each run's level as uncertain by s: it recovers the truth's
-  // steady sigma_xz and pressure at every rate to 1% (the pairs' mean is the truth) with a
+  // --run-scatter replicates then treats each run's level as uncertain by s: it recovers the
+  // truth's steady sigma_xz and pressure at every rate to 1% (the pairs' mean is the truth) with a
   // spectrum chi2/dof < 1.5 (0.007: the shapes are exact). Negative control: --run-scatter
-  // none, chi2/dof > 5 (7.7).
+  // none (the default), chi2/dof > 5 (7.7).
   const Parameters p = truth();
   std::vector<CalibrationRun> runs;
   for (const CalibrationRun& r : exact_runs(p))
@@ -465,11 +469,12 @@ TEST(Calibration, RunToRunScatterFromReplicatesWeightsEachRunsLevel) {
   EXPECT_LE(rs.shear, std::sqrt(2.0) * 0.08);
   EXPECT_NEAR(rs.value, std::sqrt(0.5 * (rs.shear * rs.shear + rs.pressure * rs.pressure)), 1e-15);
   EXPECT_EQ(replicate_scatter(exact_runs(p)).groups, 0u); // no replicates
-  const Calibration c = calibrate(runs);
+  CalibrationOptions replicates;
+  replicates.run_scatter = -1.0; // --run-scatter replicates
+  const Calibration c = calibrate(runs, replicates);
   EXPECT_NEAR(c.run_scatter, rs.value, 1e-15);
-  CalibrationOptions none;
-  none.run_scatter = 0.0;
-  const Calibration plain = calibrate(runs, none);
+  const Calibration plain = calibrate(runs); // the default: none
+  EXPECT_EQ(plain.run_scatter, 0.0);
   std::printf("spectrum chi2/dof: with the run-to-run scatter %.3g, without %.3g\n",
               c.residuals[4].per_dof(), plain.residuals[4].per_dof());
   EXPECT_LT(c.residuals[4].per_dof(), 1.5);
