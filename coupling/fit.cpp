@@ -1450,7 +1450,7 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     for (const CalibrationRun& r : runs)
       t0_model.push_back(spectrum_of(t0.parameters, r.shear_rate, t0.unit_stiffness));
   }
-  for (std::size_t i = 0; i < data.rows.size();) {
+  for (std::size_t i = 0; i < data.rows.size() && c.run_scatter > 0.0;) {
     RunWhitening w;
     w.start = long(i);
     const std::size_t run = data.rows[i].run;
@@ -1460,16 +1460,12 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     w.unit.resize(w.rows);
     for (long r = 0; r < w.rows; ++r) {
       const auto& row = data.rows[std::size_t(w.start + r)];
-      if (t0_model.empty()) {
-        w.unit(r) = row.value / row.sigma;
-      } else {
-        const Mat3& S = t0_model[run].S[row.bin];
-        const int a = comp_i[row.comp], b = comp_j[row.comp];
-        w.unit(r) = 0.5 * (S(a, b) + S(b, a)) / row.sigma;
-      }
+      const Mat3& S = t0_model[run].S[row.bin];
+      const int a = comp_i[row.comp], b = comp_j[row.comp];
+      w.unit(r) = 0.5 * (S(a, b) + S(b, a)) / row.sigma;
     }
     const double norm = w.unit.norm();
-    if (c.run_scatter > 0.0 && norm > 0.0) {
+    if (norm > 0.0) {
       w.unit /= norm;
       w.alpha = 1.0 / std::sqrt(1.0 + c.run_scatter * c.run_scatter * norm * norm) - 1.0;
     }
@@ -1547,8 +1543,8 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
       A(i, visc_col) = o.fit_viscosity ? f * B.viscous(mr) : 0.0;
       b(i) = row.value / row.sigma;
     }
-    // The run-to-run scatter (10.9): each run's rows whitened by (I + s^2 u u^T)^(-1/2), u its
-    // data over their errors, i.e. x -> x + alpha (u^T x / |u|^2) u.
+    // The run-to-run scatter (10.9): each run's rows whitened by (I + s^2 u u^T)^(-1/2), u the t0
+    // model over the errors, i.e. x -> x + alpha (u^T x / |u|^2) u.
     for (const RunWhitening& w : whitening) {
       if (w.alpha == 0.0)
         continue;
@@ -2040,10 +2036,10 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
         << show(100.0 * c.replicates.jackknife, 3) << "% on sigma_xz)\n";
   rep << "  common relative error of each run's spectrum (run-to-run scatter, docs/theory.md "
          "10.9): "
-      << (c.run_scatter > 0.0
-              ? show(100.0 * c.run_scatter, 3) + "%"
-              : std::string(c.replicates.groups > 0 ? "none (--run-scatter none)"
-                                                    : "none (no replicate runs at one shear rate)"))
+      << (c.run_scatter > 0.0       ? show(100.0 * c.run_scatter, 3) + "%"
+          : c.replicates.groups > 0 ? "none (--run-scatter replicates would use " +
+                                          show(100.0 * c.replicates.value, 3) + "%)"
+                                    : std::string("none"))
       << "\n";
   rep << "  formation nu = " << show(p.formation_coefficient, 5) << " (+- "
       << show(c.formation_coefficient_error, 3) << ") gamma_dot_eq^"
