@@ -962,6 +962,30 @@ SpectrumRows spectrum_rows(const std::vector<CalibrationRun>& runs) {
 
 } // namespace
 
+namespace {
+
+/// A run's total sigma_xz and pressure of the spectrum (over the bins with finite values and
+/// errors) and their variances, the bins' errors combined as independent (as in the fit).
+struct RunTotals {
+  double xz = 0.0, pressure = 0.0, xz_var = 0.0, pressure_var = 0.0;
+};
+
+RunTotals run_totals(const CalibrationRun& run) {
+  RunTotals t;
+  for (std::size_t k = 0; k < run.S.size() && k < run.S_error.size(); ++k) {
+    const Mat3 &S = run.S[k], &E = run.S_error[k];
+    if (!(S.allFinite() && E.allFinite()))
+      continue;
+    t.xz += 0.5 * (S(0, 2) + S(2, 0));
+    t.pressure -= S.trace() / 3.0;
+    t.xz_var += 0.25 * (E(0, 2) * E(0, 2) + E(2, 0) * E(2, 0));
+    t.pressure_var += (E(0, 0) * E(0, 0) + E(1, 1) * E(1, 1) + E(2, 2) * E(2, 2)) / 9.0;
+  }
+  return t;
+}
+
+} // namespace
+
 RunScatter replicate_scatter(const std::vector<CalibrationRun>& runs) {
   RunScatter r;
   std::vector<bool> used(runs.size(), false);
@@ -982,17 +1006,9 @@ RunScatter replicate_scatter(const std::vector<CalibrationRun>& runs) {
     // Per run: total sigma_xz and pressure of the spectrum, their variances (bins independent)
     std::vector<std::array<double, 2>> x, var;
     for (std::size_t j : group) {
-      const CalibrationRun& run = runs[j];
-      std::array<double, 2> v{0.0, 0.0}, e{0.0, 0.0};
-      for (std::size_t k = 0; k < run.S.size(); ++k) {
-        const Mat3 &S = run.S[k], &E = run.S_error[k];
-        v[0] += 0.5 * (S(0, 2) + S(2, 0));
-        v[1] -= S.trace() / 3.0;
-        e[0] += 0.25 * (E(0, 2) * E(0, 2) + E(2, 0) * E(2, 0));
-        e[1] += (E(0, 0) * E(0, 0) + E(1, 1) * E(1, 1) + E(2, 2) * E(2, 2)) / 9.0;
-      }
-      x.push_back(v);
-      var.push_back(e);
+      const RunTotals t = run_totals(runs[j]);
+      x.push_back({t.xz, t.pressure});
+      var.push_back({t.xz_var, t.pressure_var});
     }
     for (int q = 0; q < 2; ++q) {
       double mean = 0.0;
@@ -2215,12 +2231,9 @@ HeldOutCheck check_held_out(const Calibration& c, const CalibrationRun& run) {
   const Prediction pr = predict(c, run.shear_rate);
   HeldOutCheck h;
   h.shear_rate = run.shear_rate;
-  Mat3 data = Mat3::Zero(), var = Mat3::Zero();
   for (std::size_t k = 0; k < K; ++k) {
     if (!(run.S[k].allFinite() && run.S_error[k].allFinite()))
       continue;
-    data += run.S[k];
-    var += run.S_error[k].cwiseProduct(run.S_error[k]);
     for (int cc = 0; cc < 6; ++cc) {
       const int a = comp_i[cc], b = comp_j[cc];
       const double v = 0.5 * (run.S[k](a, b) + run.S[k](b, a));
@@ -2232,15 +2245,13 @@ HeldOutCheck check_held_out(const Calibration& c, const CalibrationRun& run) {
       ++h.spectrum_points;
     }
   }
-  // Errors of the total: the bins' errors combined as independent (as in the fit).
+  const RunTotals data = run_totals(run);
   h.xz = pr.total(0, 2);
-  h.xz_data = 0.5 * (data(0, 2) + data(2, 0));
-  h.xz_sigma =
-      std::sqrt(pr.total_error(0, 2) * pr.total_error(0, 2) + 0.25 * (var(0, 2) + var(2, 0)));
+  h.xz_data = data.xz;
+  h.xz_sigma = std::sqrt(pr.total_error(0, 2) * pr.total_error(0, 2) + data.xz_var);
   h.pressure = pr.pressure;
-  h.pressure_data = -data.trace() / 3.0;
-  h.pressure_sigma =
-      std::sqrt(pr.pressure_error * pr.pressure_error + (var(0, 0) + var(1, 1) + var(2, 2)) / 9.0);
+  h.pressure_data = data.pressure;
+  h.pressure_sigma = std::sqrt(pr.pressure_error * pr.pressure_error + data.pressure_var);
   h.formation = pr.formation;
   h.formation_data = run.formation;
   h.formation_sigma = std::sqrt(pr.formation_error * pr.formation_error +

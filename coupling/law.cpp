@@ -676,9 +676,7 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     std::size_t kv = k;
     if (any_viscosity_) {
       kv = inside && c.age + dt < upper_[k] ? k : bin_of(c.age + dt);
-      const double g = rate_stiffness ? (1.0 - w_fast) * p_.stiffness_scale[k] +
-                                            w_fast * p_.stiffness_scale_fast[k]
-                                      : p_.stiffness_scale[k];
+      const double g = p_.stiffness_scale_with_weight(k, w_fast);
       viscous_local = inside && kv == k && g > 0.0 ? Vec6((p_.viscosity / g) * load)
                                                    : Vec6(viscous_[kv] * stretching);
     }

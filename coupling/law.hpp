@@ -139,10 +139,12 @@ struct Parameters {
   /// Bin k's stiffness scale at gamma_dot_eq: (1 - w) g_slow + w g_fast, or g when
   /// rate-independent.
   double stiffness_scale_at(std::size_t k, double gamma_dot_eq) const {
-    if (!rate_dependent_stiffness())
-      return stiffness_scale[k];
-    const double w = stiffness_weight(gamma_dot_eq);
-    return (1.0 - w) * stiffness_scale[k] + w * stiffness_scale_fast[k];
+    return stiffness_scale_with_weight(k, stiffness_weight(gamma_dot_eq));
+  }
+  /// The same at a known weight w (the law's step computes w once per step).
+  double stiffness_scale_with_weight(std::size_t k, double w) const {
+    return rate_dependent_stiffness() ? (1.0 - w) * stiffness_scale[k] + w * stiffness_scale_fast[k]
+                                      : stiffness_scale[k];
   }
   bool rate_dependent_short_rates() const {
     return !population_rate_slope.empty() || !stress_rate_slope.empty();
