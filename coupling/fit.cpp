@@ -89,7 +89,77 @@ struct SteadyInputs {
   double gd = 0.0;            ///< gamma_dot_eq (the onset stress scales with it)
   Mat3 D = Mat3::Zero(), W = Mat3::Zero();
   const std::vector<Mat6>* G = nullptr; ///< nullptr: populations and mean ages only
+  /// Strain-age stiffness (docs/theory.md 3.3c): gamma_r > 0, G[j] is the map of stiffness bin j
+  /// (stiffness age gamma_dot_eq a / gamma_r); 0: G[k] is age bin k's.
+  double strain_rate = 0.0;
 };
+
+/// The age bins cut at the stiffness-bin edges of a strain-age stiffness (docs/theory.md 3.3c):
+/// in steady shear a contact of age a has the stiffness age a gamma_dot_eq/gamma_r, so stiffness
+/// edge e lies at age e gamma_r/gamma_dot_eq. Every piece has one age bin (its rates) and one
+/// stiffness bin (its map); without a strain-age stiffness the pieces are the age bins.
+struct Refinement {
+  AgePartition partition;
+  std::vector<std::size_t> age_bin, stiffness_bin;
+  bool identity = true;
+};
+
+Refinement refinement_of(const AgePartition& part, double gd, double strain_rate) {
+  Refinement r;
+  const std::size_t K = part.size();
+  if (!(strain_rate > 0.0) || !(gd > 0.0)) {
+    r.partition = part;
+    for (std::size_t k = 0; k < K; ++k) {
+      r.age_bin.push_back(k);
+      r.stiffness_bin.push_back(k);
+    }
+    return r;
+  }
+  r.identity = false;
+  const double to_age = strain_rate / gd;
+  std::vector<double> edges;
+  for (std::size_t k = 0; k + 1 < K; ++k) {
+    edges.push_back(part.upper(k));
+    edges.push_back(part.upper(k) * to_age);
+  }
+  std::sort(edges.begin(), edges.end());
+  std::vector<double> unique; // edges closer than 1e-12 relative are one (no sliver pieces)
+  for (double e : edges)
+    if (unique.empty() || e > unique.back() * (1.0 + 1e-12))
+      unique.push_back(e);
+  r.partition = AgePartition(unique);
+  for (std::size_t s = 0; s < r.partition.size(); ++s) {
+    const double lo = r.partition.lower(s), hi = r.partition.upper(s);
+    const double mid = std::isfinite(hi) ? 0.5 * (lo + hi) : 2.0 * lo + 1.0;
+    r.age_bin.push_back(part.bin_of(mid));
+    r.stiffness_bin.push_back(part.bin_of(mid / to_age));
+  }
+  return r;
+}
+
+/// The inputs of the pieces: each piece has its age bin's rates and its stiffness bin's map.
+SteadyInputs refined_inputs(const SteadyInputs& in, const Refinement& r,
+                            std::vector<Mat6>* G_pieces) {
+  SteadyInputs out = in;
+  out.partition = &r.partition;
+  out.strain_rate = 0.0;
+  const std::size_t P = r.age_bin.size();
+  out.rg.resize(P);
+  out.rs.resize(P);
+  for (std::size_t s = 0; s < P; ++s) {
+    out.rg[s] = in.rg[r.age_bin[s]];
+    out.rs[s] = in.rs[r.age_bin[s]];
+  }
+  if (in.G && G_pieces) {
+    G_pieces->resize(P);
+    for (std::size_t s = 0; s < P; ++s)
+      (*G_pieces)[s] = (*in.G)[r.stiffness_bin[s]];
+    out.G = G_pieces;
+  } else {
+    out.G = nullptr;
+  }
+  return out;
+}
 
 /// Steady state, linear in the stiffness scales and the onset stress:
 /// Mandel S_k = scale.block(6k, 0, 6, K) g + onset.block(6k, 0, 6, 6) vec(T_on).
@@ -232,20 +302,66 @@ SteadyBasis assemble(const SteadyInputs& in, const std::vector<BinPiece>& pieces
   return out;
 }
 
-/// Steady bases of one shear rate for changing rates (the structure of in fixed).
+/// The basis of the pieces summed back onto the age bins (rows) and, for the stiffness columns,
+/// onto the stiffness bins; the collisional pressure columns onto the age bins (q_k is per age).
+SteadyBasis collapse(const SteadyBasis& b, const Refinement& r, std::size_t K, bool with_G) {
+  SteadyBasis out;
+  const std::size_t P = r.age_bin.size();
+  out.n.assign(K, 0.0);
+  out.mean_age.assign(K, 0.0);
+  out.onset = Eigen::MatrixXd::Zero(6 * long(K), 6);
+  for (std::size_t s = 0; s < P; ++s) {
+    const std::size_t k = r.age_bin[s];
+    out.n[k] += b.n[s];
+    out.mean_age[k] += b.n[s] * b.mean_age[s];
+    out.onset.block(6 * long(k), 0, 6, 6) += b.onset.block(6 * long(s), 0, 6, 6);
+  }
+  for (std::size_t k = 0; k < K; ++k)
+    out.mean_age[k] = out.n[k] > 0.0 ? out.mean_age[k] / out.n[k] : 0.0;
+  if (!with_G)
+    return out;
+  out.scale = Eigen::MatrixXd::Zero(6 * long(K), long(K));
+  out.pressure = Eigen::MatrixXd::Zero(6 * long(K), long(K));
+  out.viscous = Eigen::VectorXd::Zero(6 * long(K));
+  for (std::size_t s = 0; s < P; ++s) {
+    const long row = 6 * long(r.age_bin[s]);
+    out.viscous.segment<6>(row) += b.viscous.segment<6>(6 * long(s));
+    for (std::size_t m = 0; m < P; ++m) {
+      out.scale.block(row, long(r.stiffness_bin[m]), 6, 1) +=
+          b.scale.block(6 * long(s), long(m), 6, 1);
+      out.pressure.block(row, long(r.age_bin[m]), 6, 1) +=
+          b.pressure.block(6 * long(s), long(m), 6, 1);
+    }
+  }
+  return out;
+}
+
+/// Steady bases of one shear rate for changing rates (the structure of in fixed: the partition,
+/// the shear rate and the unit stiffness maps). With a strain-age stiffness the integrals are
+/// those of the pieces of refinement_of, summed back by collapse.
 class SteadyCache {
 public:
-  explicit SteadyCache(const SteadyInputs& in) : e_(eigenbasis_of(in)) {}
+  explicit SteadyCache(const SteadyInputs& in)
+      : e_(eigenbasis_of(in)),
+        r_(refinement_of(*in.partition, in.gd, in.G ? in.strain_rate : 0.0)) {}
   SteadyBasis basis(const SteadyInputs& in) {
+    if (r_.identity)
+      return pieces_basis(in);
+    const SteadyInputs sub = refined_inputs(in, r_, &G_);
+    return collapse(pieces_basis(sub), r_, in.partition->size(), in.G != nullptr);
+  }
+
+private:
+  SteadyBasis pieces_basis(const SteadyInputs& in) {
     pieces_.resize(in.partition->size());
     for (std::size_t k = 0; k < pieces_.size(); ++k)
       if (!(pieces_[k].rg == in.rg[k] && pieces_[k].rs == in.rs[k]))
         pieces_[k] = bin_piece(in, e_, k);
     return assemble(in, pieces_);
   }
-
-private:
   Eigenbasis e_;
+  Refinement r_;
+  std::vector<Mat6> G_; ///< the pieces' maps
   std::vector<BinPiece> pieces_;
 };
 
@@ -277,6 +393,7 @@ SteadyInputs inputs_of(const Parameters& p, double rate, const std::vector<Mat6>
     in.rs[k] = k < ns ? p.stress_rate_at(k, in.gd) : in.gd / p.c_S_value();
   }
   in.G = G;
+  in.strain_rate = p.stiffness_strain_rate;
   return in;
 }
 
@@ -355,9 +472,13 @@ Mat3 cohort_rotation(ObjectiveRate rate, double shear_rate, double age) {
 /// Per unit stiffness scale of each bin: its contribution to G* = G' + i G''.
 Eigen::VectorXcd modulus_basis(const Parameters& q, const std::vector<Mat6>& G, double rate,
                                double period) {
-  const SteadyInputs in = inputs_of(q, rate, nullptr);
+  // With a strain-age stiffness (3.3c) the same over the pieces of refinement_of (the stiffness
+  // age of the steady state at the reference rate), each piece's column its stiffness bin's.
+  const SteadyInputs age_in = inputs_of(q, rate, nullptr);
+  const Refinement r = refinement_of(q.partition, age_in.gd, q.stiffness_strain_rate);
+  const SteadyInputs in = refined_inputs(age_in, r, nullptr);
   const SteadyBasis b = steady_basis(in);
-  const AgePartition& part = q.partition;
+  const AgePartition& part = r.partition;
   const std::size_t K = part.size();
   const double w = 2.0 * 3.14159265358979323846 / period;
   const cd iw(0.0, w);
@@ -368,18 +489,19 @@ Eigen::VectorXcd modulus_basis(const Parameters& q, const std::vector<Mat6>& G, 
     h[k] = k + 1 == K ? inf : part.upper(k) - part.lower(k);
     pop *= k + 1 < K ? std::exp(-in.rg[k] * h[k]) : 0.0;
   }
-  Eigen::VectorXcd out = Eigen::VectorXcd::Zero(long(K));
+  Eigen::VectorXcd out = Eigen::VectorXcd::Zero(long(q.bins()));
   for (std::size_t m = 0; m < K; ++m) {
     const Mat6 M = mandel::rotation(cohort_rotation(q.objective_rate, rate, b.mean_age[m]));
-    const double kappa = 0.5 * (M * G[m] * M.transpose())(4, 4);
+    const long col = long(r.stiffness_bin[m]);
+    const double kappa = 0.5 * (M * G[r.stiffness_bin[m]] * M.transpose())(4, 4);
     const cd s = in.rs[m] + iw, load = p0[m] * kappa * iw;
-    out(long(m)) += load * G2(-s, cd(-in.rg[m]), h[m]);
+    out(col) += load * G2(-s, cd(-in.rg[m]), h[m]);
     if (m + 1 == K)
       continue;
     cd f = load * decayed(s, cd(in.rg[m]), h[m]);
     for (std::size_t k = m + 1; k < K && std::abs(f) > 0.0; ++k) {
       const cd sk = in.rs[k] + iw;
-      out(long(m)) += f * E1(-sk, h[k]);
+      out(col) += f * E1(-sk, h[k]);
       f *= k + 1 < K ? std::exp(-sk * h[k]) : cd(0.0);
     }
   }
@@ -391,12 +513,14 @@ Eigen::VectorXcd modulus_basis(const Parameters& q, const std::vector<Mat6>& G, 
 /// the stiffness; docs/theory.md 10.6): the dashpots follow the strain rate instantly.
 cd viscous_modulus_basis(const Parameters& q, const std::vector<Mat6>& G, double rate,
                          double period) {
-  const SteadyBasis b = steady_basis(inputs_of(q, rate, nullptr));
+  const SteadyInputs age_in = inputs_of(q, rate, nullptr);
+  const Refinement r = refinement_of(q.partition, age_in.gd, q.stiffness_strain_rate);
+  const SteadyBasis b = steady_basis(refined_inputs(age_in, r, nullptr));
   const double w = 2.0 * 3.14159265358979323846 / period;
   double eta = 0.0;
-  for (std::size_t m = 0; m < q.bins(); ++m) {
+  for (std::size_t m = 0; m < r.partition.size(); ++m) {
     const Mat6 M = mandel::rotation(cohort_rotation(q.objective_rate, rate, b.mean_age[m]));
-    eta += b.n[m] * 0.5 * (M * G[m] * M.transpose())(4, 4);
+    eta += b.n[m] * 0.5 * (M * G[r.stiffness_bin[m]] * M.transpose())(4, 4);
   }
   return cd(0.0, w * eta);
 }
@@ -1379,6 +1503,19 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   p.stiffness_scale.assign(K, 1.0);
   p.objective_rate = o.objective_rate;
   p.shear_rate_min = o.shear_rate_min;
+  // Strain-age stiffness (docs/theory.md 3.3c): the stiffness bins in strain, gamma_r times the
+  // age edges; by default gamma_r is the geometric mean of the runs' gamma_dot_eq, so the bins
+  // are as far from the slowest run's ages as from the fastest's.
+  if (o.stiffness_strain_rate != 0.0) {
+    if (o.rate_dependent_stiffness)
+      throw InputError("--stiffness-age", "strain",
+                       "a strain-age stiffness or --stiffness-rates interpolated, not both");
+    double log_sum = 0.0;
+    for (double g : gd)
+      log_sum += std::log(g);
+    p.stiffness_strain_rate =
+        o.stiffness_strain_rate > 0.0 ? o.stiffness_strain_rate : std::exp(log_sum / double(J));
+  }
   // Below the slowest run the fitted power law is not extrapolated: a constant formation per
   // unit strain (docs/theory.md 3.4). Every calibrated rate has gamma_dot_eq >= it, so the fit
   // itself does not see it.

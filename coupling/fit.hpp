@@ -134,6 +134,11 @@ struct CalibrationOptions {
   /// (the default: on the quick tier it deepens the flow curve's dip and the Couette cell loses
   /// ellipticity), or one shear rate: one g_k per bin.
   bool rate_dependent_stiffness = false;
+  /// Strain-age stiffness (docs/theory.md 3.3c): 0 (the default), the stiffness maps are per age
+  /// bin; > 0, per stiffness-age bin at this reference rate gamma_r (law.prm Stiffness strain
+  /// rate); < 0, at the geometric mean of the runs' gamma_dot_eq. Not with
+  /// rate_dependent_stiffness.
+  double stiffness_strain_rate = 0.0;
   /// Run-to-run scatter (docs/theory.md 10.9): a relative error common to all of one run's
   /// spectrum (its level: the packing differs between runs, which the run's own jackknife
   /// cannot see). < 0: estimated from runs at equal shear rates (replicate_scatter; 0 without

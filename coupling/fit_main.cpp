@@ -21,7 +21,9 @@
 // interpolated|constant (default constant; interpolated: stiffness scales at the slowest and
 // fastest run, linear in ln gamma_dot_eq between them, docs/theory.md 3.3b), --run-scatter
 // replicates|none|X (a relative error common to each run's spectrum: from runs at equal shear
-// rates, none (the default), or X; docs/theory.md 10.9), --quiet.
+// rates, none (the default), or X; docs/theory.md 10.9), --stiffness-age time|strain|RATE
+// (default time; strain: the stiffness maps per bin of the strain since a contact formed, the
+// bins at the geometric mean of the runs' rates or at RATE, docs/theory.md 3.3c), --quiet.
 #include "common/error.hpp"
 #include "common/hdf5.hpp"
 #include "coupling/fit.hpp"
@@ -143,6 +145,19 @@ int fit_main(const std::vector<std::string>& args) {
         }
       } else if (a == "--stiffness-rates") {
         o.rate_dependent_stiffness = either("interpolated", "constant");
+      } else if (a == "--stiffness-age") {
+        const std::string v = value();
+        if (v == "time")
+          o.stiffness_strain_rate = 0.0;
+        else if (v == "strain")
+          o.stiffness_strain_rate = -1.0;
+        else {
+          char* end = nullptr;
+          o.stiffness_strain_rate = std::strtod(v.c_str(), &end);
+          if (v.empty() || *end != '\0' || !(o.stiffness_strain_rate > 0.0) ||
+              !std::isfinite(o.stiffness_strain_rate))
+            throw InputError(a, v, "'time', 'strain' or a reference shear rate > 0");
+        }
       } else if (a == "--quiet")
         quiet = true;
       else if (!a.empty() && a[0] == '-')

@@ -225,6 +225,10 @@ void Parameters::validate() const {
             "Loading/Stiffness node rates",
             join(std::vector<double>{stiffness_rate_slow, stiffness_rate_fast}),
             "two finite shear rates 0 < slow < fast (with Stiffness scales fast)");
+  require(std::isfinite(stiffness_strain_rate) && stiffness_strain_rate >= 0.0 &&
+              !(stiffness_strain_rate > 0.0 && !stiffness_scale_fast.empty()),
+          "Loading/Stiffness strain rate", show(stiffness_strain_rate),
+          "a finite shear rate >= 0 (0: stiffness by age), and 0 with Stiffness scales fast");
   require(pressure_rate.empty() || (pressure_rate.size() == K && finite_nonnegative(pressure_rate)),
           "Loading/Collisional pressure rates", join(pressure_rate),
           "empty (none) or one finite rate >= 0 per bin (" + std::to_string(K) + " bins)");
@@ -296,9 +300,11 @@ bool Parameters::operator==(const Parameters& o) const {
          c_f == o.c_f && stiffness == o.stiffness && stiffness_scale == o.stiffness_scale &&
          stiffness_scale_fast == o.stiffness_scale_fast &&
          stiffness_rate_slow == o.stiffness_rate_slow &&
-         stiffness_rate_fast == o.stiffness_rate_fast && tangential_ratio == o.tangential_ratio &&
-         pressure_rate == o.pressure_rate && viscosity == o.viscosity && fabric == o.fabric &&
-         formation_rest == o.formation_rest && formation_coefficient == o.formation_coefficient &&
+         stiffness_rate_fast == o.stiffness_rate_fast &&
+         stiffness_strain_rate == o.stiffness_strain_rate &&
+         tangential_ratio == o.tangential_ratio && pressure_rate == o.pressure_rate &&
+         viscosity == o.viscosity && fabric == o.fabric && formation_rest == o.formation_rest &&
+         formation_coefficient == o.formation_coefficient &&
          formation_exponent == o.formation_exponent &&
          formation_quasistatic_rate == o.formation_quasistatic_rate &&
          onset_stress == o.onset_stress && objective_rate == o.objective_rate &&
@@ -482,6 +488,7 @@ void Law::add_cohort(State& s, double n, double age, const Mat3& spatial_stress)
   Cohort c;
   c.n = n;
   c.age = c.age_lo = c.age_hi = age;
+  c.strain = c.strain_lo = c.strain_hi = age * p_.stiffness_strain_rate;
   c.R = s.flow_frame;
   c.S = c.R.transpose() * sym(spatial_stress) * c.R;
   auto at = std::find_if(s.cohorts.begin(), s.cohorts.end(),
@@ -589,6 +596,11 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
       stiffness_now[k] = stiffness_[k] + w_fast * stiffness_difference_[k];
   const Mat6* Gk = rate_stiffness ? stiffness_now.data() : stiffness_.data();
   const bool stiffness_tangent = rate_stiffness && dw_dgd != 0.0;
+  // Strain-age stiffness (3.3c): a cohort's stiffness bin is that of its stiffness age
+  // e/gamma_r, which advances by ds = gamma_dot_eq dt/gamma_r in the step (dt without).
+  const bool strain_age = p_.strain_age_stiffness();
+  const double ds = strain_age ? gd * dt / p_.stiffness_strain_rate : dt;
+  const double dds_dgd = strain_age ? dt / p_.stiffness_strain_rate : 0.0;
 
   // Incremental rotations of the two half steps (Strang splitting: turn, load and relax, turn).
   Mat3 Q1, Q2;
@@ -666,7 +678,11 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     } else {
       local = factors_of(integrate_rates(c.age, c.age + dt, gd, perturbed, k));
     }
-    const Mat6& G = inside ? Gk[k] : mean_stiffness(Gk, c.age, c.age + dt, k, scratch);
+    // The stiffness bin j and whether the step stays inside it (the age bin without 3.3c).
+    const double s0 = strain_age ? c.strain / p_.stiffness_strain_rate : c.age;
+    const std::size_t j = strain_age ? bin_of(s0) : k;
+    const bool inside_s = strain_age ? s0 + ds <= upper_[j] : inside;
+    const Mat6& G = inside_s ? Gk[j] : mean_stiffness(Gk, s0, s0 + ds, j, scratch);
     // Pi / n = G : D - q gamma_dot_eq I in the cohort frame (I is frame-independent)
     const Vec6 stretching = local_stretching(c.R, D1);
     Vec6 load = G * stretching;
@@ -675,10 +691,10 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     Vec6 viscous_local;
     std::size_t kv = k;
     if (any_viscosity_) {
-      kv = inside && c.age + dt < upper_[k] ? k : bin_of(c.age + dt);
-      const double g = p_.stiffness_scale_with_weight(k, w_fast);
-      viscous_local = inside && kv == k && g > 0.0 ? Vec6((p_.viscosity / g) * load)
-                                                   : Vec6(viscous_[kv] * stretching);
+      kv = inside_s && s0 + ds < upper_[j] ? j : bin_of(s0 + ds);
+      const double g = p_.stiffness_scale_with_weight(j, w_fast);
+      viscous_local = inside_s && kv == j && g > 0.0 ? Vec6((p_.viscosity / g) * load)
+                                                     : Vec6(viscous_[kv] * stretching);
     }
     const double q =
         !any_pressure_ ? 0.0 : (inside ? pressure_[k] : mean_pressure_rate(c.age, c.age + dt, k));
@@ -693,6 +709,9 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     c.age += dt;
     c.age_lo += dt;
     c.age_hi += dt;
+    c.strain += gd * dt;
+    c.strain_lo += gd * dt;
+    c.strain_hi += gd * dt;
     const bool clamp = p_.tension_clamp;
     if (clamp)
       project_compressive(c.S, tangent ? &dP : nullptr);
@@ -708,6 +727,11 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
                                 : mean_stiffness(stiffness_difference_.data(), a0, a0 + dt, k,
                                                  scratch_difference);
         per_gd += (n0 * dt * f->psi * dw_dgd) * (dG * stretching);
+      }
+      if (strain_age && !inside_s && ds > 0.0) {
+        // d/d(ds) of the mean over [s0, s0 + ds] is (G(s0 + ds) - mean)/ds (3.3c)
+        const Mat6 dG = (dds_dgd / ds) * (Gk[bin_of(s0 + ds)] - G);
+        per_gd += (n0 * dt * f->psi) * (dG * stretching);
       }
       Mat6 dS = per_gd * dgd_dD.transpose() +
                 (n0 * dt * f->psi) * G * mandel::rotation(Mat3(Q1 * R0).transpose());
@@ -735,8 +759,12 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     c.age = 0.5 * dt;
     c.age_lo = 0.0;
     c.age_hi = dt;
+    c.strain = 0.5 * gd * dt;
+    c.strain_lo = 0.0;
+    c.strain_hi = gd * dt;
     const Mat3& frame = s.flow_frame; // at mid-step, like L
-    const Mat6& G = newborn_stiffness(Gk, dt, scratch);
+    // With 3.3c the same weighting in stiffness age: the contacts reach e/gamma_r in [0, ds].
+    const Mat6& G = newborn_stiffness(Gk, ds, scratch);
     const Vec6 newborn_stretching = local_stretching(frame, D);
     Vec6 load = G * newborn_stretching;
     const double q = any_pressure_ ? newborn_pressure_rate(dt) : 0.0;
@@ -761,6 +789,12 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
                   (newborn_stiffness(stiffness_difference_.data(), dt, scratch_difference) *
                    newborn_stretching);
       }
+      if (strain_age && ds > p_.partition.upper(0)) {
+        // N(ds) = (2/ds^2) int_0^ds G(s)(ds - s) ds: dN/d(ds) = (2/ds)(mean over [0, ds] - N)
+        Mat6 scratch_mean;
+        const Mat6 dG = (2.0 * dds_dgd / ds) * (mean_stiffness(Gk, 0.0, ds, 0, scratch_mean) - G);
+        per_gd += (0.5 * c.n * dt) * (dG * newborn_stretching);
+      }
       Mat6 dS =
           per_gd * dgd_dD.transpose() + (0.5 * c.n * dt) * G * mandel::rotation(frame.transpose());
       if (p_.tension_clamp)
@@ -769,7 +803,7 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     }
     if (any_viscosity_) {
       const double dnu = p_.formation_rate_derivative(gd);
-      const Mat6& E = viscous_[bin_of(c.age)];
+      const Mat6& E = viscous_[bin_of(strain_age ? c.strain / p_.stiffness_strain_rate : c.age)];
       const Vec6 local = E * local_stretching(frame, D);
       add_rotated(viscous, c.R, local, c.n);
       if (tangent)
@@ -797,6 +831,10 @@ void Law::merge(State& s, bool perturbed) const {
     const double n = into.n + other.n;
     into.age =
         n > 0.0 ? (into.n * into.age + other.n * other.age) / n : 0.5 * (into.age + other.age);
+    into.strain = n > 0.0 ? (into.n * into.strain + other.n * other.strain) / n
+                          : 0.5 * (into.strain + other.strain);
+    into.strain_lo = std::min(into.strain_lo, other.strain_lo);
+    into.strain_hi = std::max(into.strain_hi, other.strain_hi);
     if (other.n > into.n)
       into.R = other.R; // the fabric orientation of the larger cohort
     into.n = n;
@@ -824,6 +862,18 @@ void Law::merge(State& s, bool perturbed) const {
     const double r = std::round(u);
     return std::abs(u - r) <= tie * std::max(1.0, std::abs(u)) ? r : std::floor(u);
   };
+  // With a strain-age stiffness (3.3c) an age bin can hold several stiffness bins: cohorts merge
+  // only when all their contacts lie in one (the older's most strained contact inside the
+  // stiffness bin of the younger's least strained one, the test of the age bins in strain), so
+  // that no contact takes another bin's stiffness from the merged mean.
+  const bool strain_age = p_.strain_age_stiffness();
+  auto same_stiffness_bin = [&](const Cohort& older, const Cohort& younger) {
+    if (!strain_age)
+      return true;
+    const double r = p_.stiffness_strain_rate;
+    const std::size_t j = bin_of(younger.strain_lo / r * (1.0 + tie));
+    return older.strain_hi / r < upper_[j] * (1.0 - tie);
+  };
   auto& c = s.cohorts;
   // Under the slow rates of Eqs. 24-25 long-age cohorts never merge: skip their bin lookup.
   const bool slow = perturbed && !(p_.c_p == 0.0 && p_.c_f == 0.0);
@@ -835,7 +885,7 @@ void Law::merge(State& s, bool perturbed) const {
       Cohort& older = c[out - 1];
       const std::size_t k = bin_of(c[i].age_lo * (1.0 + tie));
       if (older.age_hi < upper_[k] * (1.0 - tie) && rates_age_independent(k, perturbed) &&
-          slot(older, k) == slot(c[i], k)) {
+          slot(older, k) == slot(c[i], k) && same_stiffness_bin(older, c[i])) {
         combine(older, c[i]);
         continue;
       }

@@ -81,7 +81,13 @@ struct Parameters {
   /// nodes (the calibrated range, so nothing is extrapolated).
   std::vector<double> stiffness_scale_fast;
   double stiffness_rate_slow = 0.0, stiffness_rate_fast = 0.0; ///< the node rates [1/time]
-  double tangential_ratio = 0.0;                               ///< fabric: k_t/k_n
+  /// Strain-age stiffness (docs/theory.md 3.3c; 0: none): gamma_r > 0 indexes a cohort's stiffness
+  /// map (scale, fabric, dashpot map) by its stiffness age e/gamma_r, e = int gamma_dot_eq dt its
+  /// contacts' mean strain since birth, instead of by its age. Bin k of the age partition is then
+  /// the strain interval gamma_r [lower_k, upper_k); at gamma_dot_eq = gamma_r the two coincide.
+  /// The rates and the collisional pressure stay in age. Not with Stiffness scales fast.
+  double stiffness_strain_rate = 0.0;
+  double tangential_ratio = 0.0; ///< fabric: k_t/k_n
   /// Per bin (empty: none), q_k >= 0: collisional pressure loading, a contact of bin k gains
   /// the isotropic stress -q_k gamma_dot_eq I per unit time (approach velocities from the
   /// velocity fluctuations, ~ gamma_dot d, isotropic: docs/theory.md 3.3).
@@ -132,6 +138,7 @@ struct Parameters {
     return short_slope(stress_rate, stress_rate_slope, k, gamma_dot_eq);
   }
   bool rate_dependent_stiffness() const { return !stiffness_scale_fast.empty(); }
+  bool strain_age_stiffness() const { return stiffness_strain_rate > 0.0; }
   /// The fast node's weight w at gamma_dot_eq: 0 at and below the slow node, 1 at and above the
   /// fast one, ln(gd / slow) / ln(fast / slow) between; and dw/dgd (0 outside the nodes).
   double stiffness_weight(double gamma_dot_eq) const;
@@ -184,6 +191,9 @@ struct Cohort {
   double age = 0.0;          ///< n-weighted mean age: where its rates are evaluated
   double age_lo = 0.0;       ///< youngest contact
   double age_hi = 0.0;       ///< oldest contact
+  double strain = 0.0;       ///< n-weighted mean strain int gamma_dot_eq dt since birth (3.3c)
+  double strain_lo = 0.0;    ///< least strained contact (the youngest under steady shear)
+  double strain_hi = 0.0;    ///< most strained contact
   Mat3 S = Mat3::Zero();     ///< stress in the cohort frame
   Mat3 R = Mat3::Identity(); ///< cohort frame: columns = its flow, vorticity, gradient axes
   Mat3 spatial_stress() const { return R * S * R.transpose(); }
@@ -214,7 +224,8 @@ public:
   /// An empty state with room for max_cohorts cohorts (+1 for the newborn).
   State initial_state() const;
   /// Adds a cohort of n contacts of one age a carrying the spatial stress S, in the state's
-  /// flow frame (tests, and starting from a DEM spectrum). It is kept in age order.
+  /// flow frame (tests, and starting from a DEM spectrum). It is kept in age order. Its strain
+  /// is a times the strain-age stiffness's reference rate (as if sheared at it; 0 without).
   void add_cohort(State& s, double n, double age, const Mat3& spatial_stress) const;
 
   /// Advances every cohort by dt under a velocity gradient L held constant over the step,
@@ -234,7 +245,8 @@ public:
   const Mat6& viscous_map(std::size_t k) const { return viscous_[k]; }
 
   /// Per-contact stiffness of bin k as a Mandel 6x6 (d<f r>/dt = G : D in the cohort frame); with
-  /// a rate-dependent stiffness, at and below the slow node rate.
+  /// a rate-dependent stiffness, at and below the slow node rate; with a strain-age stiffness,
+  /// of stiffness-age bin k.
   const Mat6& stiffness(std::size_t k) const { return stiffness_[k]; }
 
   /// Exact integrals of the population and stress rates over ages [a0, a1] at gamma_dot_eq gd,

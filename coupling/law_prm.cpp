@@ -104,6 +104,7 @@ std::vector<Entry> entries(const Parameters& p) {
        p.stiffness_scale_fast.empty()
            ? std::string()
            : list(std::vector<double>{p.stiffness_rate_slow, p.stiffness_rate_fast})},
+      {"Loading", "Stiffness strain rate", number(p.stiffness_strain_rate)},
       {"Loading", "Tangential stiffness ratio", number(p.tangential_ratio)},
       {"Loading", "Collisional pressure rates", list(p.pressure_rate)},
       {"Loading", "Contact viscosity", number(p.viscosity)},
@@ -182,6 +183,10 @@ void declare(params::Registry& r) {
             Patterns::List(Patterns::Double(0.0), 0, 2, ","),
             "empty, or 'slow, fast' [1/time] with Stiffness scales fast: the shear rates "
             "gamma_dot_eq of the two nodes, 0 < slow < fast.");
+  r.declare("Stiffness strain rate", value("Stiffness strain rate"), Patterns::Double(0.0),
+            "gamma_r [1/time]: 0 (files without this key), a cohort's stiffness map is its age "
+            "bin's; > 0, that of its stiffness age e/gamma_r, e = int gamma_dot_eq dt the strain "
+            "since its contacts formed (docs/theory.md 3.3c). Not with Stiffness scales fast.");
   r.declare("Tangential stiffness ratio", value("Tangential stiffness ratio"),
             Patterns::Double(0.0), "alpha = k_t/k_n of the fabric model [-].");
   r.declare("Collisional pressure rates", value("Collisional pressure rates"),
@@ -273,6 +278,7 @@ Parameters read(const params::Registry& r, const std::string& prefix) {
       p.stiffness_rate_fast = nodes[1];
     }
   }
+  p.stiffness_strain_rate = real("Loading/Stiffness strain rate");
   p.tangential_ratio = real("Loading/Tangential stiffness ratio");
   p.viscosity = real("Loading/Contact viscosity");
   {

@@ -43,6 +43,7 @@ law::Parameters convert_law(const law::Parameters& p, const units::SIScale& scal
     g *= f(energy_d);
   q.stiffness_rate_slow *= f(rate_d);
   q.stiffness_rate_fast *= f(rate_d);
+  q.stiffness_strain_rate *= f(rate_d); // Cohort::strain is dimensionless
   for (double& r : q.pressure_rate)
     r *= f(energy_d);
   const Dim nu_d = times(number_density_d, rate_d);

@@ -112,6 +112,31 @@ bool covers(double truth, double value, double error, double z = 1.959964) {
 
 } // namespace
 
+namespace {
+
+/// law::Law of q stepped from empty in simple shear at gd (dt = 2.5e-4, t = 30), its bin totals
+/// averaged over the last 4 time units (two merge slots of the widest finite bins).
+AgeTotals stepped_steady_state(const Parameters& q, double gd) {
+  const double dt = 2.5e-4;
+  const Law law(q);
+  State st = law.initial_state();
+  Mat3 L = Mat3::Zero();
+  L(0, 2) = gd;
+  const int steps = int(30.0 / dt), average = int(4.0 / dt);
+  AgeTotals mean(q.bins());
+  for (int i = 0; i < steps; ++i) {
+    law.step(st, L, dt, false);
+    if (i >= steps - average) {
+      const AgeTotals t = law.totals(st);
+      for (std::size_t k = 0; k < q.bins(); ++k)
+        mean.add(k, t.n[k] / average, t.S[k] / average);
+    }
+  }
+  return mean;
+}
+
+} // namespace
+
 TEST(Steady, CalibratedLawRunThroughLawReproducesTheFittedSpectrum) {
   // Calibrate from one noisy data set (gd = 0.5, 1, 2), then run the calibrated law itself
   // (law::Law, tension clamp on) from empty to steady state at gd = 2 (long-age time
@@ -136,22 +161,9 @@ TEST(Steady, CalibratedLawRunThroughLawReproducesTheFittedSpectrum) {
   }
   const Calibration c = calibrate(runs);
   const Parameters& q = c.parameters;
-  const double gd = 2.0, dt = 2.5e-4;
+  const double gd = 2.0;
   const SteadySpectrum s = steady_spectrum(q, gd);
-  const Law law(q);
-  State st = law.initial_state();
-  Mat3 L = Mat3::Zero();
-  L(0, 2) = gd;
-  const int steps = int(30.0 / dt), average = int(4.0 / dt);
-  AgeTotals mean(q.bins());
-  for (int i = 0; i < steps; ++i) {
-    law.step(st, L, dt, false);
-    if (i >= steps - average) {
-      const AgeTotals t = law.totals(st);
-      for (std::size_t k = 0; k < q.bins(); ++k)
-        mean.add(k, t.n[k] / average, t.S[k] / average);
-    }
-  }
+  const AgeTotals mean = stepped_steady_state(q, gd);
   const Mat3 total = s.total();
   const double total_error = (mean.total_S() - total).norm() / total.norm();
   Mat3 data = Mat3::Zero(), var = Mat3::Zero();
@@ -436,6 +448,106 @@ TEST(Calibration, RateDependentStiffnessIsFittedBack) {
   // The default is the rate-independent stiffness (docs/theory.md 3.3b: on the quick tier the
   // interpolation deepens the flow curve's dip).
   EXPECT_FALSE(calibrate(runs).rate_dependent_stiffness);
+}
+
+namespace {
+
+/// truth() with the stiffness maps indexed by the strain since formation (docs/theory.md 3.3c),
+/// reference rate 1, and scales that grow by 1.6 from bin to bin (so that the index matters).
+Parameters strain_truth() {
+  Parameters p = truth();
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    p.stiffness_scale[k] = 0.004 * std::pow(1.6, double(k));
+  p.stiffness_strain_rate = 1.0;
+  p.validate();
+  return p;
+}
+
+} // namespace
+
+TEST(Steady, StrainAgeStiffnessIsTheIntegratedLawsSteadyState) {
+  // docs/theory.md 3.3c, 10.2: the steady spectrum of a strain-age stiffness integrates over the
+  // age bins cut at the stiffness edges gamma_r e_j / gamma_dot_eq. At gamma_dot_eq = gamma_r
+  // nothing is cut: the age law's spectrum to round-off. At gd = 2 gamma_r (the edges at half
+  // the ages) against law::Law itself, stepped to steady state as in
+  // CalibratedLawRunThroughLawReproducesTheFittedSpectrum, tension clamp off (the exact state
+  // has none; with it the long bins, turned by W a ~ 3 rad, lose 40-90% of their stress to it):
+  // the total within 6% (3.2% measured: the merging of 3.7), every bin with >= 2% of the total
+  // within 10% (6.5% measured). Negative control: the age-indexed law's exact state at gd = 2 is
+  // > 20% away (24.5%; 40-64% in bins 7-10).
+  Parameters p = strain_truth();
+  p.tension_clamp = false;
+  Parameters by_age = p;
+  by_age.stiffness_strain_rate = 0.0;
+  const double gr = std::hypot(1.0, p.shear_rate_min);
+  Parameters at_ref = p;
+  at_ref.stiffness_strain_rate = gr;
+  const Mat3 same = steady_spectrum(at_ref, 1.0).total(),
+             age = steady_spectrum(by_age, 1.0).total();
+  EXPECT_LT((same - age).norm(), 1e-12 * age.norm());
+  const double gd = 2.0;
+  const SteadySpectrum s = steady_spectrum(p, gd);
+  const AgeTotals bins = stepped_steady_state(p, gd);
+  const Mat3 mean = bins.total_S();
+  const SteadySpectrum sa = steady_spectrum(by_age, gd);
+  const Mat3 total = s.total();
+  for (std::size_t k = 0; k < p.bins(); ++k) {
+    const double rel = (bins.S[k] - s.S[k]).norm() / s.S[k].norm();
+    const double age_rel = (sa.S[k] - s.S[k]).norm() / s.S[k].norm();
+    if (s.S[k].norm() >= 0.02 * total.norm()) {
+      std::printf("bin %zu: law::Law vs exact %.3g, the age-indexed law's exact state %.3g\n", k,
+                  rel, age_rel);
+      EXPECT_LT(rel, 0.10) << "bin " << k;
+    }
+  }
+  const double e = (mean - total).norm() / total.norm();
+  const double control = (steady_spectrum(by_age, gd).total() - total).norm() / total.norm();
+  std::printf("strain-age stiffness at gd = 2 gamma_r: law::Law vs the exact steady state %.3g; "
+              "the age-indexed law differs by %.3g\n",
+              e, control);
+  EXPECT_LT(e, 0.06);
+  EXPECT_GT(control, 0.20);
+}
+
+TEST(Calibration, StrainAgeStiffnessIsFittedBack) {
+  // docs/theory.md 3.3c, 10.1: exact data of strain_truth() at 0.5, 1, 2; --stiffness-age at the
+  // truth's reference rate gives every stiffness scale back to 1e-6 with the spectrum fitted to
+  // round-off, and writes the reference rate to law.prm. Negative control: the age-indexed
+  // stiffness (the default) on the same data with 100 times smaller errors, chi2/dof > 10.
+  const Parameters p = strain_truth();
+  const std::vector<CalibrationRun> runs = exact_runs(p);
+  CalibrationOptions strain;
+  strain.stiffness_strain_rate = p.stiffness_strain_rate;
+  const Calibration c = calibrate(runs, strain);
+  const Parameters& q = c.parameters;
+  EXPECT_EQ(q.stiffness_strain_rate, p.stiffness_strain_rate);
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    EXPECT_NEAR(q.stiffness_scale[k], p.stiffness_scale[k], 1e-6 * p.stiffness_scale[k]) << k;
+  EXPECT_LT(c.residuals[4].per_dof(), 1e-10);
+  {
+    const std::string file = ::testing::TempDir() + "strain_age_stiffness.prm";
+    std::ofstream(file) << calibrated_prm(c);
+    EXPECT_TRUE(read_file(file) == q);
+  }
+  // The default reference rate: the geometric mean of the runs' gamma_dot_eq.
+  CalibrationOptions automatic;
+  automatic.stiffness_strain_rate = -1.0;
+  const double mean =
+      std::cbrt(std::hypot(0.5, p.shear_rate_min) * std::hypot(1.0, p.shear_rate_min) *
+                std::hypot(2.0, p.shear_rate_min));
+  EXPECT_NEAR(calibrate(runs, automatic).parameters.stiffness_strain_rate, mean, 1e-12 * mean);
+  std::vector<CalibrationRun> precise = runs;
+  for (CalibrationRun& r : precise)
+    for (Mat3& e : r.S_error)
+      e *= 0.01;
+  const Calibration plain = calibrate(precise);
+  std::printf("strain-age stiffness: spectrum chi2/dof %.3g (strain) vs %.3g (age, errors/100)\n",
+              c.residuals[4].per_dof(), plain.residuals[4].per_dof());
+  EXPECT_EQ(plain.parameters.stiffness_strain_rate, 0.0);
+  EXPECT_GT(plain.residuals[4].per_dof(), 10.0);
+  // Not together with the rate-dependent stiffness.
+  strain.rate_dependent_stiffness = true;
+  EXPECT_THROW(calibrate(runs, strain), InputError);
 }
 
 TEST(Calibration, RunToRunScatterFromReplicatesWeightsEachRunsLevel) {

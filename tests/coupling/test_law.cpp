@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 using namespace enduring;
 using namespace enduring::law;
@@ -850,5 +851,104 @@ TEST(RateDependentStiffness, TangentMatchesFiniteDifferences) {
   EXPECT_THROW(bad.validate(), InputError);
   bad = p;
   bad.stiffness_rate_slow = 0.0;
+  EXPECT_THROW(bad.validate(), InputError);
+}
+
+TEST(StrainAgeStiffness, IsTheAgeLawAtTheReferenceRate) {
+  // docs/theory.md 3.3c: under a constant L every contact's strain is gamma_dot_eq times its
+  // age, so at gamma_dot_eq = gamma_r the stiffness age e/gamma_r is the age and the law is, step
+  // for step, the age-indexed law (fabric, dashpots, collisional pressure, newborn cohorts,
+  // merging). The step 0.0173/rate keeps ages off the edges (a tie would round either way). At
+  // another rate it is not: negative control, > 5% at 4 gamma_r.
+  Parameters p = full_law();
+  p.viscosity = 0.3;
+  p.pressure_rate.assign(p.bins(), 0.02);
+  const Law by_age(p);
+  for (double rate : {0.05, 0.4}) {
+    const Mat3 L = shear(rate);
+    Parameters q = p;
+    q.stiffness_strain_rate = equivalent_shear_rate(sym(L), p.shear_rate_min);
+    const Law by_strain(q);
+    State a = by_strain.initial_state(), b = by_age.initial_state();
+    advance(by_strain, a, L, 0.0173 / rate, 10.0 / rate, false);
+    advance(by_age, b, L, 0.0173 / rate, 10.0 / rate, false);
+    const double e = relative(by_strain.stress(a), by_age.stress(b));
+    std::printf("strain-age stiffness at its reference rate %g: relative difference %.2e\n", rate,
+                e);
+    EXPECT_LT(e, 1e-12) << rate;
+    ASSERT_EQ(a.cohorts.size(), b.cohorts.size());
+    for (std::size_t i = 0; i < a.cohorts.size(); ++i)
+      EXPECT_NEAR(a.cohorts[i].strain, q.stiffness_strain_rate * a.cohorts[i].age,
+                  1e-12 * (1.0 + a.cohorts[i].strain));
+    // Negative control: the same law sheared 4 times faster than its reference rate.
+    const Mat3 fast = shear(4.0 * rate);
+    State c = by_strain.initial_state(), d = by_age.initial_state();
+    advance(by_strain, c, fast, 0.0173 / rate, 10.0 / rate, false);
+    advance(by_age, d, fast, 0.0173 / rate, 10.0 / rate, false);
+    EXPECT_GT(relative(by_strain.stress(c), by_age.stress(d)), 0.05) << rate;
+  }
+}
+
+TEST(StrainAgeStiffness, OneCohortSwitchesStiffnessAtItsStrainEdge) {
+  // Two bins with the same constant rates and stiffnesses G1 on [0, 1), G2 on [1, inf) of the
+  // stiffness age: a cohort born at t = 0 under D reaches the edge at t* = gamma_r/gd, so with
+  // q = rs - rg, S(t) = e^{-rs t} S0 + 2 n0 e^{-rs t} D [G1 (e^{q t*} - 1) + G2 (e^{q t} -
+  // e^{q t*})]/q. Exact for steps whose ends fall on t*; a step across t* uses the mean stiffness
+  // over the strain it passes (second order). The age law switches at t = 1 (control).
+  const double rg = 0.3, rs = 0.7, G1 = 2.0, G2 = 0.5, n0 = 2.0;
+  Parameters p;
+  p.partition = AgePartition(std::vector<double>{1.0});
+  p.long_bins = 0;
+  p.population_rate = {rg, rg};
+  p.stress_rate = {rs, rs};
+  p.stiffness_scale = {G1, G2};
+  p.fabric = {Fabric{}, Fabric{}};
+  p.tension_clamp = false;
+  const double gd = equivalent_shear_rate(stretching, p.shear_rate_min);
+  p.stiffness_strain_rate = 0.4 * gd; // t* = 0.4
+  const double ts = 0.4, qq = rs - rg;
+  auto exact = [&](double t, double t_switch) {
+    const double load = G1 * (std::exp(qq * std::min(t, t_switch)) - 1.0) +
+                        G2 * (std::exp(qq * t) - std::exp(qq * std::min(t, t_switch)));
+    return Mat3(std::exp(-rs * t) * (stressed + 2.0 * n0 * load / qq * stretching));
+  };
+  const Law law(p);
+  for (double dt : {1e-3, 0.1, 0.4, 0.7}) {
+    State s = law.initial_state();
+    law.add_cohort(s, n0, 0.0, stressed);
+    const double t = advance(law, s, stretching, dt, 7.0, false);
+    const double e = relative(law.stress(s), exact(t, ts));
+    std::printf("strain-age stiffness, one cohort, dt %g: relative error %.2e\n", dt, e);
+    EXPECT_LT(e, dt == 0.7 ? 0.02 : 1e-12) << dt; // 0.7 crosses t* within the first step
+    EXPECT_NEAR(s.cohorts[0].strain, gd * t, 1e-12 * gd * t);
+    EXPECT_GT(relative(law.stress(s), exact(t, 1.0)), 0.05) << dt;
+  }
+}
+
+TEST(StrainAgeStiffness, TangentMatchesFiniteDifferences) {
+  // d(mean stiffness over the strain passed)/d gamma_dot_eq for cohorts that cross a stiffness
+  // edge, and the newborn's, with dashpots and collisional pressure; the reference rate below
+  // and above the test's gamma_dot_eq ~ 0.2.
+  Parameters p = full_law();
+  p.tension_clamp = false;
+  p.viscosity = 0.3;
+  p.pressure_rate.assign(p.bins(), 0.02);
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    p.stiffness_scale[k] = 3.0 - 0.15 * static_cast<double>(k) + 0.4 * double(k % 3);
+  for (double reference : {0.03, 1.5}) {
+    p.stiffness_strain_rate = reference;
+    expect_tangent_matches_finite_differences(p, "tangent (strain-age stiffness)");
+  }
+  // Bad input: a negative or infinite reference rate, and together with a rate-dependent
+  // stiffness.
+  Parameters bad = p;
+  bad.stiffness_strain_rate = -1.0;
+  EXPECT_THROW(bad.validate(), InputError);
+  bad.stiffness_strain_rate = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(bad.validate(), InputError);
+  bad = p;
+  bad.stiffness_scale_fast = bad.stiffness_scale;
+  bad.stiffness_rate_slow = 0.05;
+  bad.stiffness_rate_fast = 0.5;
   EXPECT_THROW(bad.validate(), InputError);
 }

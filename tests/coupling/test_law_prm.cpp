@@ -133,6 +133,18 @@ TEST(LawPrm, RoundTripKeepsEveryParameter) {
   }
   EXPECT_FALSE(parse(before).rate_dependent_stiffness());
   EXPECT_FALSE(parse(to_prm(Parameters::example())).rate_dependent_stiffness());
+  // The strain-age stiffness (3.3c): its reference rate, read back exactly; a file without the
+  // key (written before it) indexes the stiffness by age.
+  Parameters strain = p;
+  strain.stiffness_scale_fast.clear();
+  strain.stiffness_rate_slow = strain.stiffness_rate_fast = 0.0;
+  strain.stiffness_strain_rate = 0.0625;
+  EXPECT_TRUE(parse(to_prm(strain)) == strain);
+  std::string unkeyed = to_prm(strain);
+  const std::size_t sk = unkeyed.find("  set Stiffness strain rate");
+  ASSERT_NE(sk, std::string::npos);
+  unkeyed.erase(sk, unkeyed.find('\n', sk) - sk + 1);
+  EXPECT_FALSE(parse(unkeyed).strain_age_stiffness());
 }
 
 TEST(LawPrm, BadEntriesGiveOneLineInputErrors) {
@@ -175,6 +187,14 @@ TEST(LawPrm, BadEntriesGiveOneLineInputErrors) {
                     "rates = 0.1, 0.2\nend\n")}) {
     const std::string e = error_of(bad);
     EXPECT_NE(e.find("'Loading/Stiffness"), std::string::npos) << e;
+    EXPECT_EQ(e.find('\n'), std::string::npos) << e;
+  }
+  // A negative strain reference rate, and one together with fast scales.
+  for (const std::string& bad :
+       {std::string("subsection Loading\n set Stiffness strain rate = -0.1\nend\n"),
+        scales + " set Stiffness node rates = 0.1, 0.2\n set Stiffness strain rate = 0.1\nend\n"}) {
+    const std::string e = error_of(bad);
+    EXPECT_NE(e.find("Stiffness strain rate"), std::string::npos) << e;
     EXPECT_EQ(e.find('\n'), std::string::npos) << e;
   }
   const std::string q =

@@ -177,6 +177,45 @@ TEST(Oscillation, ClosedFormModulusIsTheIntegratedLawsLockIn) {
   std::printf("worst relative difference %.2e\n", worst);
 }
 
+TEST(Oscillation, StrainAgeStiffnessModulusIsTheIntegratedLawsLockIn) {
+  // The same with the stiffness indexed by the strain since formation (docs/theory.md 3.3c) at
+  // gamma_r = 0.4, scales growing by 1.8 per bin: at rest gamma_dot_eq = gamma_dot_min = 1, so
+  // a contact's stiffness age is 2.5 times its age and the closed form integrates over the age
+  // bins cut at 0.4 times the stiffness edges (refinement_of; checked against a direct
+  // quadrature of p(a) kappa(2.5 a) while writing this test: 0.978851 against 0.978911). The
+  // integrated law resolves a stiffness bin only to its step and merge slots, which now split
+  // an age bin: measured 2.3-5.3% (the age law 0.8-3.8%); tolerance 8%. (With gamma_r = 0.5
+  // the cohorts' mean stiffness ages fell exactly on the edges 0.001, 0.003 and the difference
+  // was 17%.) Negative control: the age-indexed closed form differs from the lock-in by more
+  // than 50%.
+  Parameters p = linear_time_invariant_law();
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    p.stiffness_scale[k] *= std::pow(1.8, double(k));
+  Parameters by_age = p;
+  p.stiffness_strain_rate = 0.4;
+  const Law law(p);
+  State s = law.initial_state();
+  for (int i = 0; i < 40000; ++i)
+    law.step(s, Mat3::Zero(), 1e-3, false);
+  const double g0 = 0.01;
+  double worst = 0.0, control = 0.0;
+  for (double T : {1e-3, 1e-2, 1e-1, 1.0}) {
+    const std::complex<double> mean = integrated_lock_in(law, s, T, 200, 6, g0);
+    const std::complex<double> exact = complex_modulus(p, 1e-12, T);
+    const double e = std::abs(mean - exact) / std::abs(exact);
+    worst = std::max(worst, e);
+    control =
+        std::max(control, std::abs(mean - complex_modulus(by_age, 1e-12, T)) / std::abs(exact));
+    std::printf("strain-age stiffness, T = %g: lock-in G' %.6g G'' %.6g, closed form %.6g %.6g, "
+                "|diff|/|G*| %.2e\n",
+                T, mean.real(), mean.imag(), exact.real(), exact.imag(), e);
+    EXPECT_LT(e, 0.08) << "T " << T;
+  }
+  std::printf("strain-age stiffness: worst %.2e, the age-indexed closed form %.2e\n", worst,
+              control);
+  EXPECT_GT(control, 0.5);
+}
+
 TEST(Oscillation, SteadySpectraPlusOscillationsGiveBackStiffnessAndUnloading) {
   // Noise-free steady spectra at three rates and G', G'' at T = 1e-4 ... 1e-1 (1% errors,
   // --oscillation-loss fit): the fit gives back every stiffness scale and unloading rate, also

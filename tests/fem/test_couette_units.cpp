@@ -140,6 +140,28 @@ TEST(LawUnits, RoundTripAndDimensionlessParametersUnchanged) {
   EXPECT_EQ(ms.c_s, m.c_s);
 }
 
+TEST(LawUnits, StrainAgeStiffnessIsInvariantUnderTheConversion) {
+  // The strain-age stiffness (3.3c): its reference rate converts as a rate, a cohort's strain is
+  // dimensionless. Negative control: the reference rate left in code units.
+  law::Parameters p = test_law();
+  p.stiffness_scale_fast.clear();
+  p.stiffness_strain_rate = 0.2; // the history's gamma_dot_eq ~ 0.3 crosses the edges
+  const units::SIScale s = scale();
+  const double stress_unit = s.unit(Quantity::stress);
+  const std::vector<Mat3> code = history(p, 1.0);
+  const law::Parameters si = convert_law(p, s, UnitDirection::to_si);
+  EXPECT_NEAR(si.stiffness_strain_rate * s.time_unit_s, p.stiffness_strain_rate, 1e-15);
+  const double err = worst_difference(history(si, s.time_unit_s), code, stress_unit);
+  EXPECT_LT(err, 1e-12);
+  law::Parameters wrong = si;
+  wrong.stiffness_strain_rate = p.stiffness_strain_rate;
+  const double e = worst_difference(history(wrong, s.time_unit_s), code, stress_unit);
+  if (root())
+    std::cout << "strain-age stiffness in SI: " << err << ", reference rate unconverted: " << e
+              << "\n";
+  EXPECT_GT(e, 1e-4);
+}
+
 TEST(LawUnits, StateConversionCarriesTheViscousStress) {
   // A state stepped in SI and converted to code units is the state stepped in code units: the
   // cohorts and the last step's viscous stress (3.3a), which is a stress.

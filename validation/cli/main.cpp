@@ -100,6 +100,8 @@ const std::vector<Command>& commands() {
        "                                   (default none)\n"
        "  --stiffness-rates interpolated|constant  stiffness scales at the slowest and fastest\n"
        "                                   run, ln-linear between (default constant)\n"
+       "  --stiffness-age time|strain|RATE stiffness per bin of age or of strain since the\n"
+       "                                   contact formed (default time)\n"
        "  --run-scatter replicates|none|X  a relative error common to each run's spectrum\n"
        "                                   (default none; replicates: from runs at one rate)\n"
        "  --perturbed RUN.h5               c_p, c_f from a stop-then-kicks run (Eqs. 24-28)\n"
