@@ -229,6 +229,12 @@ void Parameters::validate() const {
               !(stiffness_strain_rate > 0.0 && !stiffness_scale_fast.empty()),
           "Loading/Stiffness strain rate", show(stiffness_strain_rate),
           "a finite shear rate >= 0 (0: stiffness by age), and 0 with Stiffness scales fast");
+  require(unloading_per_strain.empty() ||
+              (unloading_per_strain.size() == K && finite_nonnegative(unloading_per_strain) &&
+               stiffness_strain_rate > 0.0),
+          "Breakage/Unloading per strain", join(unloading_per_strain),
+          "empty (none) or one finite U_j >= 0 per bin (" + std::to_string(K) +
+              " bins), with Stiffness strain rate > 0");
   require(pressure_rate.empty() || (pressure_rate.size() == K && finite_nonnegative(pressure_rate)),
           "Loading/Collisional pressure rates", join(pressure_rate),
           "empty (none) or one finite rate >= 0 per bin (" + std::to_string(K) + " bins)");
@@ -302,9 +308,9 @@ bool Parameters::operator==(const Parameters& o) const {
          stiffness_rate_slow == o.stiffness_rate_slow &&
          stiffness_rate_fast == o.stiffness_rate_fast &&
          stiffness_strain_rate == o.stiffness_strain_rate &&
-         tangential_ratio == o.tangential_ratio && pressure_rate == o.pressure_rate &&
-         viscosity == o.viscosity && fabric == o.fabric && formation_rest == o.formation_rest &&
-         formation_coefficient == o.formation_coefficient &&
+         unloading_per_strain == o.unloading_per_strain && tangential_ratio == o.tangential_ratio &&
+         pressure_rate == o.pressure_rate && viscosity == o.viscosity && fabric == o.fabric &&
+         formation_rest == o.formation_rest && formation_coefficient == o.formation_coefficient &&
          formation_exponent == o.formation_exponent &&
          formation_quasistatic_rate == o.formation_quasistatic_rate &&
          onset_stress == o.onset_stress && objective_rate == o.objective_rate &&
@@ -575,6 +581,21 @@ double Law::newborn_pressure_rate(double dt) const {
   return q;
 }
 
+double Law::strain_unloading(double s0, double s1, double* U_end) const {
+  const std::vector<double>& U = p_.unloading_per_strain;
+  double sum = 0.0;
+  std::size_t j = bin_of(s0);
+  for (double s = s0; s < s1; ++j) {
+    const double hi = std::min(s1, upper_[j]);
+    sum += U[j] * (hi - s);
+    s = hi;
+    if (hi >= s1)
+      break;
+  }
+  *U_end = U[std::min(j, U.size() - 1)];
+  return p_.stiffness_strain_rate * sum;
+}
+
 bool Law::rates_age_independent(std::size_t bin, bool perturbed) const {
   return bin < p_.short_bins() || !perturbed || (p_.c_p == 0.0 && p_.c_f == 0.0);
 }
@@ -601,6 +622,7 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
   const bool strain_age = p_.strain_age_stiffness();
   const double ds = strain_age ? gd * dt / p_.stiffness_strain_rate : dt;
   const double dds_dgd = strain_age ? dt / p_.stiffness_strain_rate : 0.0;
+  const bool unloads_in_strain = p_.strain_unloading();
 
   // Incremental rotations of the two half steps (Strang splitting: turn, load and relax, turn).
   Mat3 Q1, Q2;
@@ -669,14 +691,21 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     const bool inside = c.age + dt <= upper_[k];
     Factors local;
     const Factors* f = &local;
-    if (inside && rates_age_independent(k, perturbed)) {
+    if (inside && rates_age_independent(k, perturbed) && !unloads_in_strain) {
       if (!ready[k]) {
         shared[k] = factors_of(integrate_rates(c.age, c.age + dt, gd, perturbed, k));
         ready[k] = true;
       }
       f = &shared[k];
     } else {
-      local = factors_of(integrate_rates(c.age, c.age + dt, gd, perturbed, k));
+      RateIntegrals r = integrate_rates(c.age, c.age + dt, gd, perturbed, k);
+      if (unloads_in_strain) { // 3.3d: + gamma_r int U ds over the stiffness ages of the step
+        const double sc = c.strain / p_.stiffness_strain_rate;
+        double U_end = 0.0;
+        r.stress += strain_unloading(sc, sc + ds, &U_end);
+        r.d_stress += U_end * dt;
+      }
+      local = factors_of(r);
     }
     // The stiffness bin j and whether the step stays inside it (the age bin without 3.3c).
     const double s0 = strain_age ? c.strain / p_.stiffness_strain_rate : c.age;
@@ -751,7 +780,12 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
   // dt/2 with their onset (dashpot) stress and half a step of loading (Eq. 15's boundary term).
   const double nu = p_.formation_rate(gd);
   if (nu > 0.0) {
-    const RateIntegrals half = integrate_rates(0.0, 0.5 * dt, gd, perturbed);
+    RateIntegrals half = integrate_rates(0.0, 0.5 * dt, gd, perturbed);
+    if (unloads_in_strain) { // its mean contact has the stiffness age ds/2 (3.3d)
+      double U_end = 0.0;
+      half.stress += strain_unloading(0.0, 0.5 * ds, &U_end);
+      half.d_stress += U_end * 0.5 * dt;
+    }
     const double survive = std::exp(-half.population);
     const double force_decay = std::exp(half.population - half.stress);
     Cohort c;

@@ -87,6 +87,11 @@ struct Parameters {
   /// the strain interval gamma_r [lower_k, upper_k); at gamma_dot_eq = gamma_r the two coincide.
   /// The rates and the collisional pressure stay in age. Not with Stiffness scales fast.
   double stiffness_strain_rate = 0.0;
+  /// Unloading per unit strain (docs/theory.md 3.3d; empty: none; needs a strain-age stiffness):
+  /// U_j >= 0 per stiffness bin, a cohort whose stiffness age lies in bin j loses stress at
+  /// U_j gamma_dot_eq on top of its age bin's stress rate, so its stress per contact follows
+  /// the strain it has seen.
+  std::vector<double> unloading_per_strain;
   double tangential_ratio = 0.0; ///< fabric: k_t/k_n
   /// Per bin (empty: none), q_k >= 0: collisional pressure loading, a contact of bin k gains
   /// the isotropic stress -q_k gamma_dot_eq I per unit time (approach velocities from the
@@ -139,6 +144,7 @@ struct Parameters {
   }
   bool rate_dependent_stiffness() const { return !stiffness_scale_fast.empty(); }
   bool strain_age_stiffness() const { return stiffness_strain_rate > 0.0; }
+  bool strain_unloading() const { return !unloading_per_strain.empty(); }
   /// The fast node's weight w at gamma_dot_eq: 0 at and below the slow node, 1 at and above the
   /// fast one, ln(gd / slow) / ln(fast / slow) between; and dw/dgd (0 outside the nodes).
   double stiffness_weight(double gamma_dot_eq) const;
@@ -261,6 +267,9 @@ public:
                                 std::size_t first_bin) const;
 
 private:
+  /// gamma_r int_{s0}^{s1} U(s) ds over the stiffness ages [s0, s1] (3.3d), exact for the
+  /// piecewise-constant U_j; *U_end receives U at s1 (from below), d/ds1 / gamma_r.
+  double strain_unloading(double s0, double s1, double* U_end) const;
   bool rates_age_independent(std::size_t bin, bool perturbed) const;
   /// Mean per-contact stiffness over the ages [a0, a1] a cohort passes in one step when it
   /// crosses an edge (exact for the piecewise-constant G_k); first = bin of a0.

@@ -92,6 +92,7 @@ std::vector<Entry> entries(const Parameters& p) {
       {"Breakage", "Population rate slopes", list(p.population_rate_slope)},
       {"Breakage", "Stress rate slopes", list(p.stress_rate_slope)},
       {"Breakage", "Slope limit rate", number(p.slope_limit_rate)},
+      {"Breakage", "Unloading per strain", list(p.unloading_per_strain)},
       {"Breakage", "Long-age Weissenberg number", number(p.c_s)},
       {"Breakage", "Long-age stress Weissenberg number", p.c_S > 0.0 ? number(p.c_S) : "c_s"},
       {"Breakage", "Minimum shear rate", number(p.shear_rate_min)},
@@ -155,6 +156,11 @@ void declare(params::Registry& r) {
   r.declare("Slope limit rate", value("Slope limit rate"), Patterns::Double(0.0),
             "gamma_s [1/time]: a negative slope acts up to gamma_dot_eq = gamma_s only (the rate "
             "stays at its value there above it); 0: no limit.");
+  r.declare("Unloading per strain", value("Unloading per strain"),
+            Patterns::List(Patterns::Double(0.0), 0, 1000, ","),
+            "U_j, empty (none; files without this key) or one per bin [-], with Stiffness strain "
+            "rate > 0: a cohort whose stiffness age is in bin j loses stress at U_j "
+            "gamma_dot_eq on top of its age bin's stress rate (docs/theory.md 3.3d).");
   r.declare("Long-age Weissenberg number", value("Long-age Weissenberg number"),
             Patterns::Double(0.0), "c_s of Eq. 23, tau gamma_dot_eq = c_s [-], > 0.");
   r.declare("Long-age stress Weissenberg number", value("Long-age stress Weissenberg number"),
@@ -241,7 +247,8 @@ Parameters read(const params::Registry& r, const std::string& prefix) {
   p.stress_rate = parse_list(get("Breakage/Stress rates"), "Breakage/Stress rates");
   p.slope_limit_rate = r.get_double(base + "Breakage/Slope limit rate");
   for (auto [key, slope] : {std::pair{"Breakage/Population rate slopes", &p.population_rate_slope},
-                            std::pair{"Breakage/Stress rate slopes", &p.stress_rate_slope}}) {
+                            std::pair{"Breakage/Stress rate slopes", &p.stress_rate_slope},
+                            std::pair{"Breakage/Unloading per strain", &p.unloading_per_strain}}) {
     const std::string v = get(key);
     if (v.find_first_not_of(" \t") != std::string::npos)
       *slope = parse_list(v, key);

@@ -925,6 +925,71 @@ TEST(StrainAgeStiffness, OneCohortSwitchesStiffnessAtItsStrainEdge) {
   }
 }
 
+TEST(StrainUnloading, IsExactForAnyStep) {
+  // docs/theory.md 3.3d: a cohort at rest (D = 0) with gamma_dot_min = 0.5 still accumulates
+  // strain at gamma_dot_eq = 0.5; with gamma_r = 0.25 its stiffness age is 2t and crosses the
+  // edge 1 at t* = 0.5. S(t) = S0 exp(-rs t - gamma_r (U1 min(2t, 1) + U2 max(2t - 1, 0))),
+  // exact for any step, also for steps across t*, since the strain integral is exact. Negative
+  // control: without U.
+  const double rg = 0.3, rs = 0.7, U1 = 4.0, U2 = 0.5;
+  Parameters p;
+  p.partition = AgePartition(std::vector<double>{1.0});
+  p.long_bins = 0;
+  p.population_rate = {rg, rg};
+  p.stress_rate = {rs, rs};
+  p.stiffness_scale = {1.0, 1.0};
+  p.fabric = {Fabric{}, Fabric{}};
+  p.tension_clamp = false;
+  p.shear_rate_min = 0.5;
+  p.stiffness_strain_rate = 0.25;
+  p.unloading_per_strain = {U1, U2};
+  const Law law(p);
+  Parameters none = p;
+  none.unloading_per_strain.clear();
+  const Law plain(none);
+  for (double dt : {1e-3, 0.1, 0.35, 0.7, 3.0}) {
+    State s = law.initial_state(), t = plain.initial_state();
+    law.add_cohort(s, 2.0, 0.0, stressed);
+    plain.add_cohort(t, 2.0, 0.0, stressed);
+    const double T = advance(law, s, Mat3::Zero(), dt, 6.0, false);
+    advance(plain, t, Mat3::Zero(), dt, 6.0, false);
+    const double lambda =
+        rs * T + 0.25 * (U1 * std::min(2.0 * T, 1.0) + U2 * std::max(2.0 * T - 1.0, 0.0));
+    const double e = relative(law.stress(s), std::exp(-lambda) * stressed);
+    std::printf("strain unloading at rest, dt %g: relative error %.2e\n", dt, e);
+    EXPECT_LT(e, 1e-12) << dt;
+    EXPECT_NEAR(s.cohorts[0].n / (2.0 * std::exp(-rg * T)), 1.0, 1e-12) << dt;
+    EXPECT_GT(relative(plain.stress(t), law.stress(s)), 0.5) << dt;
+  }
+  // Bad input: without a strain-age stiffness, a negative U, a wrong count.
+  Parameters bad = p;
+  bad.stiffness_strain_rate = 0.0;
+  EXPECT_THROW(bad.validate(), InputError);
+  bad = p;
+  bad.unloading_per_strain[1] = -1.0;
+  EXPECT_THROW(bad.validate(), InputError);
+  bad = p;
+  bad.unloading_per_strain.pop_back();
+  EXPECT_THROW(bad.validate(), InputError);
+}
+
+TEST(StrainUnloading, TangentMatchesFiniteDifferences) {
+  // d Lambda_S / d gamma_dot_eq gains U(s1) dt for every cohort (s1 its stiffness age at the
+  // step's end) and U(ds/2) dt/2 for the newborn, with the strain-age stiffness, dashpots and
+  // collisional pressure on.
+  Parameters p = full_law();
+  p.tension_clamp = false;
+  p.viscosity = 0.3;
+  p.pressure_rate.assign(p.bins(), 0.02);
+  p.unloading_per_strain.resize(p.bins());
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    p.unloading_per_strain[k] = 2.0 + 3.0 * double(k % 4);
+  for (double reference : {0.03, 1.5}) {
+    p.stiffness_strain_rate = reference;
+    expect_tangent_matches_finite_differences(p, "tangent (strain unloading)");
+  }
+}
+
 TEST(StrainAgeStiffness, TangentMatchesFiniteDifferences) {
   // d(mean stiffness over the strain passed)/d gamma_dot_eq for cohorts that cross a stiffness
   // edge, and the newborn's, with dashpots and collisional pressure; the reference rate below

@@ -140,6 +140,18 @@ TEST(LawPrm, RoundTripKeepsEveryParameter) {
   strain.stiffness_rate_slow = strain.stiffness_rate_fast = 0.0;
   strain.stiffness_strain_rate = 0.0625;
   EXPECT_TRUE(parse(to_prm(strain)) == strain);
+  // The unloading per strain (3.3d), read back exactly; without the key, none.
+  strain.unloading_per_strain.assign(strain.bins(), 0.0);
+  strain.unloading_per_strain[4] = 12.5;
+  EXPECT_TRUE(parse(to_prm(strain)) == strain);
+  {
+    std::string older = to_prm(strain);
+    const std::size_t uk = older.find("  set Unloading per strain");
+    ASSERT_NE(uk, std::string::npos);
+    older.erase(uk, older.find('\n', uk) - uk + 1);
+    EXPECT_FALSE(parse(older).strain_unloading());
+  }
+  strain.unloading_per_strain.clear();
   std::string unkeyed = to_prm(strain);
   const std::size_t sk = unkeyed.find("  set Stiffness strain rate");
   ASSERT_NE(sk, std::string::npos);
@@ -187,6 +199,13 @@ TEST(LawPrm, BadEntriesGiveOneLineInputErrors) {
                     "rates = 0.1, 0.2\nend\n")}) {
     const std::string e = error_of(bad);
     EXPECT_NE(e.find("'Loading/Stiffness"), std::string::npos) << e;
+    EXPECT_EQ(e.find('\n'), std::string::npos) << e;
+  }
+  // Unloading per strain without a strain-age stiffness.
+  {
+    const std::string e = error_of(
+        "subsection Breakage\n set Unloading per strain = 1,1,1,1,1,1,1,1,1,1,1,1,1,1,1,1\nend\n");
+    EXPECT_NE(e.find("Unloading per strain"), std::string::npos) << e;
     EXPECT_EQ(e.find('\n'), std::string::npos) << e;
   }
   // A negative strain reference rate, and one together with fast scales.

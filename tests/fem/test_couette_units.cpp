@@ -146,11 +146,15 @@ TEST(LawUnits, StrainAgeStiffnessIsInvariantUnderTheConversion) {
   law::Parameters p = test_law();
   p.stiffness_scale_fast.clear();
   p.stiffness_strain_rate = 0.2; // the history's gamma_dot_eq ~ 0.3 crosses the edges
+  p.unloading_per_strain.assign(p.bins(), 0.0); // per unit strain: dimensionless (3.3d)
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    p.unloading_per_strain[k] = 1.0 + 0.5 * double(k % 3);
   const units::SIScale s = scale();
   const double stress_unit = s.unit(Quantity::stress);
   const std::vector<Mat3> code = history(p, 1.0);
   const law::Parameters si = convert_law(p, s, UnitDirection::to_si);
   EXPECT_NEAR(si.stiffness_strain_rate * s.time_unit_s, p.stiffness_strain_rate, 1e-15);
+  EXPECT_EQ(si.unloading_per_strain, p.unloading_per_strain);
   const double err = worst_difference(history(si, s.time_unit_s), code, stress_unit);
   EXPECT_LT(err, 1e-12);
   law::Parameters wrong = si;
