@@ -378,6 +378,16 @@ void expect_tangent_matches_finite_differences(const Parameters& p, const char* 
     }
 }
 
+/// The full law with the clamp off (its kink would straddle a finite difference), dashpots and
+/// collisional pressure: the base of the tangent tests of the optional loadings.
+Parameters loaded_tangent_law() {
+  Parameters p = full_law();
+  p.tension_clamp = false;
+  p.viscosity = 0.3;
+  p.pressure_rate.assign(p.bins(), 0.02);
+  return p;
+}
+
 } // namespace
 
 TEST(Tangent, MatchesFiniteDifferences) {
@@ -826,10 +836,7 @@ TEST(RateDependentStiffness, TangentMatchesFiniteDifferences) {
   // The tangent's dG_k/d gamma_dot_eq = (dw/dgd)(G_fast - G_slow) through d gamma_dot_eq / dD,
   // with dashpots and collisional pressure: nodes around the test's gamma_dot_eq ~ 0.2 (the
   // derivative acts), and both below it (w = 1, none).
-  Parameters p = full_law();
-  p.tension_clamp = false;
-  p.viscosity = 0.3;
-  p.pressure_rate.assign(p.bins(), 0.02);
+  Parameters p = loaded_tangent_law();
   p.stiffness_scale_fast.resize(p.bins());
   for (std::size_t k = 0; k < p.bins(); ++k)
     p.stiffness_scale_fast[k] = 3.0 - 0.15 * static_cast<double>(k);
@@ -977,10 +984,7 @@ TEST(StrainUnloading, TangentMatchesFiniteDifferences) {
   // d Lambda_S / d gamma_dot_eq gains U(s1) dt for every cohort (s1 its stiffness age at the
   // step's end) and U(ds/2) dt/2 for the newborn, with the strain-age stiffness, dashpots and
   // collisional pressure on.
-  Parameters p = full_law();
-  p.tension_clamp = false;
-  p.viscosity = 0.3;
-  p.pressure_rate.assign(p.bins(), 0.02);
+  Parameters p = loaded_tangent_law();
   p.unloading_per_strain.resize(p.bins());
   for (std::size_t k = 0; k < p.bins(); ++k)
     p.unloading_per_strain[k] = 2.0 + 3.0 * double(k % 4);
@@ -994,10 +998,7 @@ TEST(StrainAgeStiffness, TangentMatchesFiniteDifferences) {
   // d(mean stiffness over the strain passed)/d gamma_dot_eq for cohorts that cross a stiffness
   // edge, and the newborn's, with dashpots and collisional pressure; the reference rate below
   // and above the test's gamma_dot_eq ~ 0.2.
-  Parameters p = full_law();
-  p.tension_clamp = false;
-  p.viscosity = 0.3;
-  p.pressure_rate.assign(p.bins(), 0.02);
+  Parameters p = loaded_tangent_law();
   for (std::size_t k = 0; k < p.bins(); ++k)
     p.stiffness_scale[k] = 3.0 - 0.15 * static_cast<double>(k) + 0.4 * double(k % 3);
   for (double reference : {0.03, 1.5}) {
