@@ -689,6 +689,8 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
   for (Cohort& c : s.cohorts) {
     const std::size_t k = bin_of(c.age);
     const bool inside = c.age + dt <= upper_[k];
+    // The stiffness age at the step's start (the age without 3.3c).
+    const double s0 = strain_age ? c.strain / p_.stiffness_strain_rate : c.age;
     Factors local;
     const Factors* f = &local;
     if (inside && rates_age_independent(k, perturbed) && !unloads_in_strain) {
@@ -700,15 +702,13 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     } else {
       RateIntegrals r = integrate_rates(c.age, c.age + dt, gd, perturbed, k);
       if (unloads_in_strain) { // 3.3d: + gamma_r int U ds over the stiffness ages of the step
-        const double sc = c.strain / p_.stiffness_strain_rate;
         double U_end = 0.0;
-        r.stress += strain_unloading(sc, sc + ds, &U_end);
+        r.stress += strain_unloading(s0, s0 + ds, &U_end);
         r.d_stress += U_end * dt;
       }
       local = factors_of(r);
     }
     // The stiffness bin j and whether the step stays inside it (the age bin without 3.3c).
-    const double s0 = strain_age ? c.strain / p_.stiffness_strain_rate : c.age;
     const std::size_t j = strain_age ? bin_of(s0) : k;
     const bool inside_s = strain_age ? s0 + ds <= upper_[j] : inside;
     const Mat6& G = inside_s ? Gk[j] : mean_stiffness(Gk, s0, s0 + ds, j, scratch);
