@@ -1762,6 +1762,7 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     return P;
   };
   Projection cur = project(with_q(v));
+  const double chi2_start = cur.chi2;
   if (no > 0) {
     // With oscillations the residual has several minima in the unloading rates (a bin's g_k/u_k
     // fixed by the spectrum, its u_k above or below each omega): a coordinate search over a
@@ -1790,6 +1791,10 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
       for (long j = 0; j < cur.x.size(); ++j)
         if (cur.x(j) > 0.0)
           active.push_back(int(j));
+      // The residual of the active set's unconstrained solution, the baseline of the differences:
+      // NNLS's own solution differs from it by round-off (its columns are scaled), which over a
+      // step of 1e-12 of a rate at its bound 0 would be a derivative of ~1e-3 per row.
+      const Eigen::VectorXd r_active = cur.A * solve_on(cur.A, cur.b, active) - cur.b;
       Eigen::MatrixXd Jq(m2, nf);
       for (long i = 0; i < nf; ++i) {
         const double h = 1e-6 * std::max(v(i), 1e-6 * scale(i));
@@ -1798,7 +1803,7 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
         Eigen::MatrixXd Ai;
         Eigen::VectorXd bi;
         design(with_q(w), Ai, bi);
-        Jq.col(i) = (Ai * solve_on(Ai, bi, active) - bi - cur.r) / h;
+        Jq.col(i) = (Ai * solve_on(Ai, bi, active) - bi - r_active) / h;
       }
       const Eigen::VectorXd grad = Jq.transpose() * cur.r;
       // Variables at their bound with the gradient pushing outwards stay there this iteration.
@@ -1832,7 +1837,8 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
         }
         Projection next = project(with_q(trial));
         if (next.chi2 < cur.chi2) {
-          converged = cur.chi2 - next.chi2 < 1e-8 * (1.0 + next.chi2) || step < 1e-10;
+          // Relative to chi2 and, for data without noise (chi2 -> 0), to the start's chi2.
+          converged = cur.chi2 - next.chi2 < 1e-8 * next.chi2 + 1e-20 * chi2_start || step < 1e-10;
           v = trial;
           cur = std::move(next);
           lambda = std::max(lambda / 3.0, 1e-12);
