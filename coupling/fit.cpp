@@ -92,6 +92,9 @@ struct SteadyInputs {
   /// Strain-age stiffness (docs/theory.md 3.3c): gamma_r > 0, G[j] is the map of stiffness bin j
   /// (stiffness age gamma_dot_eq a / gamma_r); 0: G[k] is age bin k's.
   double strain_rate = 0.0;
+  /// Unloading per unit strain U_j per stiffness bin (docs/theory.md 3.3d; empty: none): a piece
+  /// in stiffness bin j loses stress at U_j gamma_dot_eq on top of its age bin's rate.
+  std::vector<double> unloading;
 };
 
 /// The age bins cut at the stiffness-bin edges of a strain-age stiffness (docs/theory.md 3.3c):
@@ -149,7 +152,10 @@ SteadyInputs refined_inputs(const SteadyInputs& in, const Refinement& r,
   for (std::size_t s = 0; s < P; ++s) {
     out.rg[s] = in.rg[r.age_bin[s]];
     out.rs[s] = in.rs[r.age_bin[s]];
+    if (!in.unloading.empty())
+      out.rs[s] += in.gd * in.unloading[r.stiffness_bin[s]];
   }
+  out.unloading.clear();
   if (in.G && G_pieces) {
     G_pieces->resize(P);
     for (std::size_t s = 0; s < P; ++s)
@@ -343,7 +349,8 @@ class SteadyCache {
 public:
   explicit SteadyCache(const SteadyInputs& in)
       : e_(eigenbasis_of(in)),
-        r_(refinement_of(*in.partition, in.gd, in.G ? in.strain_rate : 0.0)) {}
+        r_(refinement_of(*in.partition, in.gd,
+                         in.G || !in.unloading.empty() ? in.strain_rate : 0.0)) {}
   SteadyBasis basis(const SteadyInputs& in) {
     if (r_.identity)
       return pieces_basis(in);
@@ -394,6 +401,8 @@ SteadyInputs inputs_of(const Parameters& p, double rate, const std::vector<Mat6>
   }
   in.G = G;
   in.strain_rate = p.stiffness_strain_rate;
+  if (p.stiffness_strain_rate > 0.0)
+    in.unloading = p.unloading_per_strain;
   return in;
 }
 
@@ -1028,10 +1037,15 @@ Parameters Calibration::parameters_of(const Eigen::VectorXd& th) const {
     p.stress_rate[k] = th(long(ns + k)) + th(long(n1 + k)); // breaks + unloading
     if (short_rate_slopes) {
       p.population_rate_slope.push_back(th(long(slope0 + k)));
-      // breaks + unloading
-      p.stress_rate_slope.push_back(th(long(slope0 + ns + k)) + th(long(n1 + ns + 1 + k)));
+      // breaks + unloading (with the unloading per strain, breaks only)
+      p.stress_rate_slope.push_back(th(long(slope0 + ns + k)) +
+                                    (strain_unloading ? 0.0 : th(long(n1 + ns + 1 + k))));
     }
   }
+  // Unloading per strain (3.3d): U_j of the short stiffness bins, the long ones the last's.
+  p.unloading_per_strain.clear();
+  for (std::size_t j = 0; j < K && strain_unloading; ++j)
+    p.unloading_per_strain.push_back(th(long(n1 + ns + 1 + std::min(j, ns - 1))));
   p.c_s = 1.0 / th(long(2 * ns));
   p.c_S = fit_stress_weissenberg ? 1.0 / th(long(n1 + ns)) : 0.0;
   p.formation_rest = 0.0;
@@ -1236,7 +1250,8 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     c.names.push_back("unloading rate " + std::to_string(k));
   c.names.push_back("1/c_S");
   for (std::size_t k = 0; k < ns; ++k)
-    c.names.push_back("unloading rate slope " + std::to_string(k));
+    c.names.push_back((o.strain_unloading ? "unloading per strain " : "unloading rate slope ") +
+                      std::to_string(k));
   for (std::size_t k = 0; k < K; ++k)
     c.names.push_back("stiffness scale " + std::to_string(k));
   for (std::size_t k = 0; k < K; ++k)
@@ -1259,6 +1274,12 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   // (weighted LS over the runs, r0 >= 0; one distinct rate, or slopes off: the weighted mean)
   const bool slopes = o.short_rate_slopes && *gd_hi - *gd_lo > 1e-9 * *gd_hi;
   c.short_rate_slopes = slopes;
+  if (o.strain_unloading && o.stiffness_strain_rate == 0.0)
+    throw InputError("--unloading-age", "strain",
+                     "with --stiffness-age strain or RATE (U_j is per stiffness bin, 3.3d)");
+  if (o.strain_unloading && !o.fit_unloading)
+    throw InputError("--unloading-age", "strain", "with --unloading fit (U_j is fitted)");
+  c.strain_unloading = o.strain_unloading;
   auto fit_rates = [&](bool stress, std::size_t offset, std::size_t slope_offset, Residual& res) {
     double chi2 = 0.0;
     long dof = 0;
@@ -1479,9 +1500,20 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
         o.fit_unloading ? std::max(theta(long(k)) - theta(long(ns + k)), 1e-3 * theta(long(k)))
                         : 0.0;
   theta(long(n1 + ns)) = theta(long(2 * ns));
+  // The slopes u1_k (or the unloading per strain U_j, 3.3d, which at the stiffness-age reference
+  // rate is u1_j again): the part of r1_g the breaks' b1 do not carry.
   for (std::size_t k = 0; k < ns && c.short_rate_slopes && o.fit_unloading; ++k)
     theta(long(n1 + ns + 1 + k)) =
         std::max(0.0, theta(long(2 * ns + 3 + k)) - theta(long(3 * ns + 3 + k))); // r1_g - b1
+  if (o.strain_unloading) {
+    // The unloading per strain U_j equals the slope u1_j of the time law at the stiffness-age
+    // reference rate (3.3d): start from that law's converged rates, U_j = its u1_j. From Eq. 13's
+    // start the first steps run far out (U_j ~ 1e3), where the projected residual is flat.
+    CalibrationOptions simpler = o;
+    simpler.strain_unloading = false;
+    const Calibration c0 = calibrate(runs, simpler);
+    theta.segment(long(n1), long(nq)) = c0.theta.segment(long(n1), long(nq));
+  }
   if (rate_stiffness) {
     // The rate-dependent stiffness nests the rate-independent one (g_fast = g_slow): start from
     // the latter's converged rates, so that the variable projection cannot end in a worse
@@ -1719,8 +1751,8 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   if (o.fit_stress_weissenberg)
     qfree.push_back(ns);
   for (std::size_t k = 0; k < ns; ++k)
-    if (o.fit_unloading && c.short_rate_slopes)
-      qfree.push_back(ns + 1 + k); // the unloading slopes u1_k
+    if (o.fit_unloading && (c.short_rate_slopes || c.strain_unloading))
+      qfree.push_back(ns + 1 + k); // the unloading slopes u1_k, or U_j
   const long nf = long(qfree.size());
   double rate_scale = 1.0, max_rate = 0.0;
   for (const auto& r : runs)
@@ -1729,7 +1761,8 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     rate_scale = std::max(rate_scale, theta(long(k)) + theta(long(2 * ns + 3 + k)) * max_rate);
   // Bounds: u_k in [0, 1e3/width_k] (beyond ~10/width a bin is in local equilibrium, where
   // the spectrum only measures g_k/u_k and q_k/u_k: the cap keeps that flat direction from
-  // drifting to infinity), 1/c_S in [1e-6/c_s, inf), u1_k in [0, 1e3/(width_k gamma_dot_max)].
+  // drifting to infinity), 1/c_S in [1e-6/c_s, inf), u1_k in [0, 1e3/(width_k gamma_dot_max)],
+  // U_j in [0, 1e3/(width_j gamma_r)] (the same cap on the decay across a stiffness bin).
   // scale: each variable's natural size for the finite differences (slopes: rates per rate).
   Eigen::VectorXd lower(nf), upper(nf), v(nf), scale(nf); // bounds and the current values
   for (long i = 0; i < nf; ++i) {
@@ -1738,7 +1771,8 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     const std::size_t k = slope ? q - ns - 1 : q;
     v(i) = theta(long(n1 + q));
     lower(i) = q != ns ? 0.0 : 1e-6 * theta(long(2 * ns));
-    upper(i) = q == ns ? inf : 1e3 / (part.upper(k) - part.lower(k)) / (slope ? max_rate : 1.0);
+    const double per = !slope ? 1.0 : c.strain_unloading ? p.stiffness_strain_rate : max_rate;
+    upper(i) = q == ns ? inf : 1e3 / (part.upper(k) - part.lower(k)) / per;
     scale(i) = slope ? rate_scale / max_rate : rate_scale;
     v(i) = std::min(v(i), upper(i));
   }
@@ -1996,15 +2030,21 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     c.break_stress_rate_error.push_back(se(std::size_t(b)));
     c.unloading_rate.push_back(theta(u));
     c.unloading_rate_error.push_back(se(std::size_t(u)));
+    const long u1 = long(n1 + ns + 1 + k);
+    if (c.strain_unloading) {
+      c.unloading_per_strain.push_back(theta(u1));
+      c.unloading_per_strain_error.push_back(se(std::size_t(u1)));
+    }
     if (c.short_rate_slopes) {
       c.population_rate_slope_error.push_back(se(2 * ns + 3 + k));
-      const long b1 = long(3 * ns + 3 + k), u1 = long(n1 + ns + 1 + k);
+      const long b1 = long(3 * ns + 3 + k);
+      const double w = c.strain_unloading ? 0.0 : 1.0; // U_j is not a slope of bin k's rate
       c.stress_rate_slope_error.push_back(
-          std::sqrt(std::max(0.0, C(b1, b1) + C(u1, u1) + 2.0 * C(b1, u1))));
+          std::sqrt(std::max(0.0, C(b1, b1) + w * (C(u1, u1) + 2.0 * C(b1, u1)))));
       c.break_stress_rate_slope.push_back(theta(b1));
       c.break_stress_rate_slope_error.push_back(se(std::size_t(b1)));
-      c.unloading_rate_slope.push_back(theta(u1));
-      c.unloading_rate_slope_error.push_back(se(std::size_t(u1)));
+      c.unloading_rate_slope.push_back(w * theta(u1));
+      c.unloading_rate_slope_error.push_back(w * se(std::size_t(u1)));
     }
   }
   for (std::size_t k = 0; k < K; ++k)
@@ -2271,6 +2311,17 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
           << std::right << "\n";
     }
   }
+  if (c.strain_unloading) {
+    rep << "\n  unloading per unit strain U_j of the stiffness bins (strain since formation / "
+           "gamma_r in the bin's ages, gamma_r = "
+        << show(p.stiffness_strain_rate, 4)
+        << "; docs/theory.md 3.3d): stress lost at U_j gamma_dot_eq\n  bin  U_j\n";
+    for (std::size_t k = 0; k < ns; ++k)
+      rep << "  " << std::left << std::setw(5) << k << std::right
+          << show(c.unloading_per_strain[k], 4) << "+-" << show(c.unloading_per_strain_error[k], 2)
+          << (c.at_bound[n1 + ns + 1 + k] ? "  (bound)" : "") << "\n";
+    rep << "  bins " << ns << " ... " << K - 1 << ": U_" << ns - 1 << "\n";
+  }
   std::string limited;
   for (std::size_t k = 0; k < K; ++k)
     if (c.noise_limited[k])
@@ -2454,6 +2505,11 @@ std::string calibrated_prm(const Calibration& c) {
                                     list(c.unloading_rate_slope_error) + ")");
     after("Stress rate slopes", "standard errors: " + list(c.stress_rate_slope_error));
   }
+  if (c.strain_unloading)
+    after("Unloading per strain",
+          "fitted for the short stiffness bins, the long ones repeat the last (3.3d); standard "
+          "errors: " +
+              list(c.unloading_per_strain_error));
   after("Long-age Weissenberg number", "standard error " + show(c.c_s_error, 3) + "; " +
                                            show(pct, 3) + "% interval [" + show(c.c_s_lo, 5) +
                                            ", " + show(c.c_s_hi, 5) + "]");

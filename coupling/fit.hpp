@@ -139,6 +139,12 @@ struct CalibrationOptions {
   /// rate); < 0, at the geometric mean of the runs' gamma_dot_eq. Not with
   /// rate_dependent_stiffness.
   double stiffness_strain_rate = 0.0;
+  /// Unloading per unit strain (docs/theory.md 3.3d): the short bins' fitted unloading slopes
+  /// u1_k (per age bin, in gamma_dot_eq) are replaced by unloading rates per unit strain U_j of
+  /// the short stiffness bins, U_j >= 0 (law.prm Unloading per strain; the long stiffness bins
+  /// share the last short bin's); a cohort in stiffness bin j loses stress at U_j gamma_dot_eq.
+  /// Needs stiffness_strain_rate != 0. false (the default): the slopes u1_k.
+  bool strain_unloading = false;
   /// Run-to-run scatter (docs/theory.md 10.9): a relative error common to all of one run's
   /// spectrum (its level: the packing differs between runs, which the run's own jackknife
   /// cannot see). < 0: estimated from runs at equal shear rates (replicate_scatter; 0 without
@@ -215,7 +221,8 @@ struct Calibration {
   /// The fitted parameter vector: short population rates, short stress-loss rates through
   /// breaks b_k (both at rest), 1/c_s, ln nu_1, beta, the slopes of the two short rates in
   /// gamma_dot_eq (0 when not fitted) (stage 1: stage1_size entries); short unloading rates u_k,
-  /// 1/c_S, their slopes u1_k, stiffness scales g_k, collisional pressure rates q_k, onset ray
+  /// 1/c_S, their slopes u1_k (with strain_unloading: the unloading per strain U_j of the short
+  /// stiffness bins), stiffness scales g_k, collisional pressure rates q_k, onset ray
   /// weights t_r (onset = -sum t_r E_r) (stage 2). The law's short stress rates are b_k + u_k.
   std::vector<std::string> names;
   Eigen::VectorXd theta;
@@ -223,9 +230,11 @@ struct Calibration {
   std::vector<bool> at_bound; ///< per theta entry: held at 0 by the non-negativity
   std::size_t short_bins = 0;
   static std::size_t stage1_size(std::size_t short_bins) { return 4 * short_bins + 3; }
-  /// The stage-2 rates: u_k, 1/c_S, the slopes u1_k of u_k in gamma_dot_eq.
+  /// The stage-2 rates: u_k, 1/c_S, the slopes u1_k of u_k in gamma_dot_eq (or U_j).
   static std::size_t stage2_rates_size(std::size_t short_bins) { return 2 * short_bins + 1; }
   bool short_rate_slopes = false; ///< the short rates have fitted slopes in gamma_dot_eq
+  /// theta's slots of u1_k hold U_j (CalibrationOptions::strain_unloading; docs/theory.md 3.3d)
+  bool strain_unloading = false;
   /// The stiffness scales have a fast node (theta's last K entries; law.prm Stiffness scales
   /// fast) at stiffness_rate_fast, the slow one at stiffness_rate_slow (gamma_dot_eq).
   bool rate_dependent_stiffness = false;
@@ -251,6 +260,9 @@ struct Calibration {
   std::vector<double> population_rate_slope_error, stress_rate_slope_error;
   std::vector<double> break_stress_rate_slope, break_stress_rate_slope_error;
   std::vector<double> unloading_rate_slope, unloading_rate_slope_error;
+  /// With strain_unloading: U_j of the short stiffness bins and their standard errors (the law's
+  /// Unloading per strain repeats the last one for the long bins); the slopes u1_k are then 0.
+  std::vector<double> unloading_per_strain, unloading_per_strain_error;
   double c_s_error = 0.0, c_s_lo = 0.0, c_s_hi = 0.0; ///< interval from the one of 1/c_s
   double c_S_error = 0.0, c_S_lo = 0.0, c_S_hi = 0.0; ///< the same for c_S (0: not fitted)
   double formation_coefficient_error = 0.0, formation_exponent_error = 0.0;

@@ -23,7 +23,10 @@
 // replicates|none|X (a relative error common to each run's spectrum: from runs at equal shear
 // rates, none (the default), or X; docs/theory.md 10.9), --stiffness-age time|strain|RATE
 // (default time; strain: the stiffness maps per bin of the strain since a contact formed, the
-// bins at the geometric mean of the runs' rates or at RATE, docs/theory.md 3.3c), --quiet.
+// bins at the geometric mean of the runs' rates or at RATE, docs/theory.md 3.3c),
+// --unloading-age time|strain (default time: the unloading slopes u1_k in gamma_dot_eq per age
+// bin; strain: an unloading per unit strain U_j per stiffness bin, with --stiffness-age strain or
+// RATE, docs/theory.md 3.3d), --quiet.
 #include "common/error.hpp"
 #include "common/hdf5.hpp"
 #include "coupling/fit.hpp"
@@ -158,6 +161,8 @@ int fit_main(const std::vector<std::string>& args) {
               !std::isfinite(o.stiffness_strain_rate))
             throw InputError(a, v, "'time', 'strain' or a reference shear rate > 0");
         }
+      } else if (a == "--unloading-age") {
+        o.strain_unloading = either("strain", "time");
       } else if (a == "--quiet")
         quiet = true;
       else if (!a.empty() && a[0] == '-')

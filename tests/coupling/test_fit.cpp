@@ -135,6 +135,28 @@ AgeTotals stepped_steady_state(const Parameters& q, double gd) {
   return mean;
 }
 
+/// law::Law of p stepped to steady state at gd against p's exact steady spectrum: the total
+/// within 6%, every bin with >= 2% of the total within 10%; and the exact state of `control`
+/// more than 20% away in total (the test can fail).
+void expect_stepped_steady_state(const Parameters& p, double gd, const Parameters& control,
+                                 const char* what) {
+  const SteadySpectrum s = steady_spectrum(p, gd);
+  const AgeTotals bins = stepped_steady_state(p, gd);
+  const Mat3 total = s.total();
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    if (s.S[k].norm() >= 0.02 * total.norm()) {
+      const double rel = (bins.S[k] - s.S[k]).norm() / s.S[k].norm();
+      std::printf("%s, bin %zu: law::Law vs exact %.3g\n", what, k, rel);
+      EXPECT_LT(rel, 0.10) << what << ", bin " << k;
+    }
+  const double e = (bins.total_S() - total).norm() / total.norm();
+  const double away = (steady_spectrum(control, gd).total() - total).norm() / total.norm();
+  std::printf("%s at gd = %g: law::Law vs the exact steady state %.3g; the control %.3g away\n",
+              what, gd, e, away);
+  EXPECT_LT(e, 0.06) << what;
+  EXPECT_GT(away, 0.20) << what;
+}
+
 } // namespace
 
 TEST(Steady, CalibratedLawRunThroughLawReproducesTheFittedSpectrum) {
@@ -485,28 +507,7 @@ TEST(Steady, StrainAgeStiffnessIsTheIntegratedLawsSteadyState) {
   const Mat3 same = steady_spectrum(at_ref, 1.0).total(),
              age = steady_spectrum(by_age, 1.0).total();
   EXPECT_LT((same - age).norm(), 1e-12 * age.norm());
-  const double gd = 2.0;
-  const SteadySpectrum s = steady_spectrum(p, gd);
-  const AgeTotals bins = stepped_steady_state(p, gd);
-  const Mat3 mean = bins.total_S();
-  const SteadySpectrum sa = steady_spectrum(by_age, gd);
-  const Mat3 total = s.total();
-  for (std::size_t k = 0; k < p.bins(); ++k) {
-    const double rel = (bins.S[k] - s.S[k]).norm() / s.S[k].norm();
-    const double age_rel = (sa.S[k] - s.S[k]).norm() / s.S[k].norm();
-    if (s.S[k].norm() >= 0.02 * total.norm()) {
-      std::printf("bin %zu: law::Law vs exact %.3g, the age-indexed law's exact state %.3g\n", k,
-                  rel, age_rel);
-      EXPECT_LT(rel, 0.10) << "bin " << k;
-    }
-  }
-  const double e = (mean - total).norm() / total.norm();
-  const double control = (steady_spectrum(by_age, gd).total() - total).norm() / total.norm();
-  std::printf("strain-age stiffness at gd = 2 gamma_r: law::Law vs the exact steady state %.3g; "
-              "the age-indexed law differs by %.3g\n",
-              e, control);
-  EXPECT_LT(e, 0.06);
-  EXPECT_GT(control, 0.20);
+  expect_stepped_steady_state(p, 2.0, by_age, "strain-age stiffness");
 }
 
 TEST(Calibration, StrainAgeStiffnessIsFittedBack) {
@@ -548,6 +549,112 @@ TEST(Calibration, StrainAgeStiffnessIsFittedBack) {
   // Not together with the rate-dependent stiffness.
   strain.rate_dependent_stiffness = true;
   EXPECT_THROW(calibrate(runs, strain), InputError);
+}
+
+namespace {
+
+/// strain_truth() with an unloading per unit strain (docs/theory.md 3.3d) in the network bins
+/// 4-6 and, as `enduring fit` writes it, the last short bin's U_6 in the long bins.
+Parameters strain_unloading_truth() {
+  Parameters p = strain_truth();
+  p.unloading_per_strain.assign(p.bins(), 1.5);
+  for (std::size_t j = 0; j < 4; ++j)
+    p.unloading_per_strain[j] = 0.0;
+  p.unloading_per_strain[4] = 1.0;
+  p.unloading_per_strain[5] = 2.0;
+  p.validate();
+  return p;
+}
+
+} // namespace
+
+TEST(Steady, StrainUnloadingIsTheIntegratedLawsSteadyState) {
+  // docs/theory.md 3.3d, 10.2: a piece of the refined age bins loses stress at its age bin's rate
+  // plus U_j gamma_dot_eq of its stiffness bin j. At gamma_dot_eq = gamma_r the stiffness bins
+  // are the age bins: the age law with r_S,k + U_k gamma_r and 1/c_S + U_long, to round-off.
+  // At gd = 2 gamma_r against law::Law stepped to steady state (clamp off, as in
+  // StrainAgeStiffnessIsTheIntegratedLawsSteadyState, whose 6% and 10% it keeps). Negative
+  // control: the exact state without U is > 20% away.
+  Parameters p = strain_unloading_truth();
+  p.tension_clamp = false;
+  const double gr = std::hypot(1.0, p.shear_rate_min);
+  {
+    Parameters at_ref = p;
+    at_ref.stiffness_strain_rate = gr;
+    Parameters by_age = at_ref;
+    by_age.stiffness_strain_rate = 0.0;
+    by_age.unloading_per_strain.clear();
+    for (std::size_t k = 0; k < p.short_bins(); ++k)
+      by_age.stress_rate[k] += p.unloading_per_strain[k] * gr;
+    by_age.c_S = 1.0 / (1.0 / p.c_S + p.unloading_per_strain.back());
+    const Mat3 same = steady_spectrum(at_ref, 1.0).total(),
+               age = steady_spectrum(by_age, 1.0).total();
+    EXPECT_LT((same - age).norm(), 1e-12 * age.norm());
+  }
+  Parameters none = p;
+  none.unloading_per_strain.clear();
+  expect_stepped_steady_state(p, 2.0, none, "strain unloading (control: without U)");
+}
+
+TEST(Calibration, StrainUnloadingIsFittedBack) {
+  // docs/theory.md 3.3d, 10.1: exact data of strain_unloading_truth() at 0.5, 1, 2 with
+  // --stiffness-age at its reference rate and --unloading-age strain: U_j of the short stiffness
+  // bins, the time unloading u_k, c_S and the stiffness scales come back to 1e-6 (U_j = 0 to
+  // 1e-6 absolute) with the spectrum fitted to round-off; law.prm reads back. Negative control:
+  // the unloading slopes per age bin (--unloading-age time) on the same data with 100 times
+  // smaller errors, chi2/dof > 10. Refused: without a strain-age stiffness, and with
+  // --unloading none.
+  const Parameters p = strain_unloading_truth();
+  const std::vector<CalibrationRun> runs = exact_runs(p);
+  CalibrationOptions strain;
+  strain.stiffness_strain_rate = p.stiffness_strain_rate;
+  strain.strain_unloading = true;
+  const Calibration c = calibrate(runs, strain);
+  const Parameters& q = c.parameters;
+  std::printf("strain unloading: %zu iterations, spectrum chi2/dof %.3g\n", c.iterations,
+              c.residuals[4].per_dof());
+  EXPECT_LT(c.residuals[4].per_dof(), 1e-10);
+  ASSERT_EQ(q.unloading_per_strain.size(), p.bins());
+  ASSERT_EQ(c.unloading_per_strain.size(), p.short_bins());
+  for (std::size_t j = 0; j < p.bins(); ++j) {
+    const double u = p.unloading_per_strain[j];
+    EXPECT_NEAR(q.unloading_per_strain[j], u, 1e-6 * std::max(u, 1.0)) << "bin " << j;
+  }
+  for (std::size_t j = 0; j < p.short_bins(); ++j) {
+    EXPECT_EQ(c.unloading_per_strain[j], q.unloading_per_strain[j]);
+    std::printf("bin %zu: U %.8g (truth %.3g) +- %.3g, u %.8g (truth %.3g)\n", j,
+                c.unloading_per_strain[j], p.unloading_per_strain[j],
+                c.unloading_per_strain_error[j], c.unloading_rate[j], truth_unloading()[j]);
+    EXPECT_NEAR(c.unloading_rate[j], truth_unloading()[j], 1e-6 * truth_unloading()[j]) << j;
+    EXPECT_EQ(q.stress_rate_slope[j], c.break_stress_rate_slope[j]); // breaks only
+  }
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    EXPECT_NEAR(q.stiffness_scale[k], p.stiffness_scale[k], 1e-6 * p.stiffness_scale[k]) << k;
+  EXPECT_NEAR(q.c_S, p.c_S, 1e-6 * p.c_S);
+  EXPECT_NE(c.report.find("unloading per unit strain U_j"), std::string::npos);
+  {
+    const std::string file = ::testing::TempDir() + "strain_unloading.prm";
+    std::ofstream(file) << calibrated_prm(c);
+    EXPECT_TRUE(read_file(file) == q);
+  }
+  std::vector<CalibrationRun> precise = runs;
+  for (CalibrationRun& r : precise)
+    for (Mat3& e : r.S_error)
+      e *= 0.01;
+  CalibrationOptions slopes = strain;
+  slopes.strain_unloading = false;
+  const Calibration time = calibrate(precise, slopes);
+  std::printf("strain unloading: spectrum chi2/dof %.3g (per strain) vs %.3g (slopes per age "
+              "bin, errors/100)\n",
+              c.residuals[4].per_dof(), time.residuals[4].per_dof());
+  EXPECT_TRUE(time.parameters.unloading_per_strain.empty());
+  EXPECT_GT(time.residuals[4].per_dof(), 10.0);
+  CalibrationOptions no_strain_age = strain;
+  no_strain_age.stiffness_strain_rate = 0.0;
+  EXPECT_THROW(calibrate(runs, no_strain_age), InputError);
+  CalibrationOptions no_unloading = strain;
+  no_unloading.fit_unloading = false;
+  EXPECT_THROW(calibrate(runs, no_unloading), InputError);
 }
 
 TEST(Calibration, RunToRunScatterFromReplicatesWeightsEachRunsLevel) {
@@ -1008,5 +1115,18 @@ TEST(FitMain, WritesLawPrmThatPointReads) {
   const Parameters q = read_file(out);
   EXPECT_NEAR(q.c_s, p.c_s, 0.05 * p.c_s); // one rate, 2% hazards: c_s to a few percent
   EXPECT_EQ(q.formation_exponent, 1.0);    // one shear rate: beta is not fitted
-  EXPECT_FALSE(std::ifstream(out + ".part").good());
+  EXPECT_FALSE(
+      std::ifstream(out + ".part").good()); // --unloading-age strain writes the unloading per
+                                            // strain; without --stiffness-age, or with a
+  // value other than time|strain, it is refused and the file kept.
+  ASSERT_EQ(fit_main({path, "-o", out, "--quiet", "--stiffness-age", "strain", "--unloading-age",
+                      "strain"}),
+            exit_ok);
+  EXPECT_EQ(read_file(out).unloading_per_strain.size(), p.bins());
+  const std::string kept = slurp(out);
+  EXPECT_EQ(fit_main({path, "-o", out, "--quiet", "--unloading-age", "strain"}), exit_bad_input);
+  EXPECT_EQ(fit_main({path, "-o", out, "--quiet", "--stiffness-age", "strain", "--unloading-age",
+                      "shear"}),
+            exit_bad_input);
+  EXPECT_EQ(slurp(out), kept);
 }

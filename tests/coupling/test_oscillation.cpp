@@ -131,6 +131,32 @@ std::complex<double> integrated_lock_in(const Law& law, const State& s, double T
   return mean;
 }
 
+/// The lock-in of law p (from its state after 40 time units at rest, strain amplitude 0.01) at
+/// T = 1e-3 ... 1 against complex_modulus(p) within tol of |G*|; returns the largest relative
+/// difference of complex_modulus(control) from the lock-in (the negative control's).
+double expect_lock_in_is_closed_form(const Parameters& p, const Parameters& control, double tol,
+                                     const char* what) {
+  const Law law(p);
+  State s = law.initial_state();
+  for (int i = 0; i < 40000; ++i)
+    law.step(s, Mat3::Zero(), 1e-3, false);
+  const double g0 = 0.01;
+  double worst = 0.0, away = 0.0;
+  for (double T : {1e-3, 1e-2, 1e-1, 1.0}) {
+    const std::complex<double> mean = integrated_lock_in(law, s, T, 200, 6, g0);
+    const std::complex<double> exact = complex_modulus(p, 1e-12, T);
+    const double e = std::abs(mean - exact) / std::abs(exact);
+    worst = std::max(worst, e);
+    away = std::max(away, std::abs(mean - complex_modulus(control, 1e-12, T)) / std::abs(exact));
+    std::printf("%s, T = %g: lock-in G' %.6g G'' %.6g, closed form %.6g %.6g, |diff|/|G*| "
+                "%.2e\n",
+                what, T, mean.real(), mean.imag(), exact.real(), exact.imag(), e);
+    EXPECT_LT(e, tol) << what << ", T " << T;
+  }
+  std::printf("%s: worst %.2e, the control's closed form %.2e away\n", what, worst, away);
+  return away;
+}
+
 /// The truth law with shear-rate-independent rates (gamma_dot_min = 1 >> the amplitude 0.01,
 /// formation at rest only, no tension clamp): linear and time-invariant about its state at rest.
 Parameters linear_time_invariant_law() {
@@ -193,27 +219,29 @@ TEST(Oscillation, StrainAgeStiffnessModulusIsTheIntegratedLawsLockIn) {
     p.stiffness_scale[k] *= std::pow(1.8, double(k));
   Parameters by_age = p;
   p.stiffness_strain_rate = 0.4;
-  const Law law(p);
-  State s = law.initial_state();
-  for (int i = 0; i < 40000; ++i)
-    law.step(s, Mat3::Zero(), 1e-3, false);
-  const double g0 = 0.01;
-  double worst = 0.0, control = 0.0;
-  for (double T : {1e-3, 1e-2, 1e-1, 1.0}) {
-    const std::complex<double> mean = integrated_lock_in(law, s, T, 200, 6, g0);
-    const std::complex<double> exact = complex_modulus(p, 1e-12, T);
-    const double e = std::abs(mean - exact) / std::abs(exact);
-    worst = std::max(worst, e);
-    control =
-        std::max(control, std::abs(mean - complex_modulus(by_age, 1e-12, T)) / std::abs(exact));
-    std::printf("strain-age stiffness, T = %g: lock-in G' %.6g G'' %.6g, closed form %.6g %.6g, "
-                "|diff|/|G*| %.2e\n",
-                T, mean.real(), mean.imag(), exact.real(), exact.imag(), e);
-    EXPECT_LT(e, 0.08) << "T " << T;
-  }
-  std::printf("strain-age stiffness: worst %.2e, the age-indexed closed form %.2e\n", worst,
-              control);
-  EXPECT_GT(control, 0.5);
+  EXPECT_GT(expect_lock_in_is_closed_form(p, by_age, 0.08, "strain-age stiffness"), 0.5);
+}
+
+TEST(Oscillation, StrainUnloadingModulusIsTheIntegratedLawsLockIn) {
+  // The strain-age stiffness of the previous test with an unloading per unit strain (docs/theory.md
+  // 3.3d) U_j = 0.5 ... 3.5 in stiffness bins 3-6 and 2 in the long ones: at rest (gamma_dot_eq =
+  // 1) a piece of the refined bins loses stress at r_S + U_j, a stiffness bin j of the cohort's
+  // stiffness age, and the law stays linear and time-invariant. Tolerance 8%, as there.
+  // Negative control: the closed form without U differs from the lock-in by more than 20%.
+  Parameters p = linear_time_invariant_law();
+  for (std::size_t k = 0; k < p.bins(); ++k)
+    p.stiffness_scale[k] *= std::pow(1.8, double(k));
+  p.stiffness_strain_rate = 0.4;
+  p.unloading_per_strain.assign(p.bins(), 2.0);
+  for (std::size_t j = 0; j < 3; ++j)
+    p.unloading_per_strain[j] = 0.0;
+  p.unloading_per_strain[3] = 0.5;
+  p.unloading_per_strain[4] = 1.5;
+  p.unloading_per_strain[5] = 3.5;
+  p.validate();
+  Parameters none = p;
+  none.unloading_per_strain.clear();
+  EXPECT_GT(expect_lock_in_is_closed_form(p, none, 0.08, "strain unloading"), 0.2);
 }
 
 TEST(Oscillation, SteadySpectraPlusOscillationsGiveBackStiffnessAndUnloading) {
