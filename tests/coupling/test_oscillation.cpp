@@ -244,6 +244,60 @@ TEST(Oscillation, StrainUnloadingModulusIsTheIntegratedLawsLockIn) {
   EXPECT_GT(expect_lock_in_is_closed_form(p, none, 0.08, "strain unloading"), 0.2);
 }
 
+TEST(Oscillation, TheIntegratedLawsStiffnessInShearAveragesToTheClosedForm) {
+  // docs/theory.md 10.6, 10.7: in steady shear at gd = 1 the closed form's elastic limit
+  // G'(T -> 0) = sum n kappa g is the time average of law::Law's instantaneous shear stiffness
+  // (its tangent for a step of 1e-7 at rest, sampled every 0.01 over 4 time units after 30),
+  // for the age-indexed and the strain-indexed law, scales alternating by 10x between bins (as
+  // the fitted ones do). The instantaneous stiffness swings with the merge cycle (a merged cohort
+  // switches its map when its mean age crosses an edge): its standard deviation is printed, not
+  // bounded. Tolerance on the mean 6%, that of the stepped steady state's total stress
+  // (test_fit.cpp, Steady.*: the merging of docs/theory.md 3.7 places contacts in the wrong bin
+  // by up to ~14% per bin); measured -3.8% (age) and +2.2% (strain). Negative control: the
+  // closed form of the other indexing is 14-15% from the law's mean.
+  for (const double strain_rate : {0.0, 0.7}) {
+    Parameters p = truth();
+    p.viscosity = 0.0;
+    p.tension_clamp = false;
+    for (std::size_t k = 0; k < p.bins(); ++k)
+      p.stiffness_scale[k] *= k % 2 == 0 ? 10.0 : 1.0;
+    p.stiffness_strain_rate = strain_rate;
+    p.validate();
+    const Law law(p);
+    State s = law.initial_state();
+    Mat3 L = Mat3::Zero();
+    L(0, 2) = 1.0;
+    const double dt = 1e-3;
+    for (int i = 0; i < 30000; ++i)
+      law.step(s, L, dt, false);
+    double sum = 0.0, sum2 = 0.0;
+    int n = 0;
+    for (int i = 0; i < 4000; ++i) {
+      law.step(s, L, dt, false);
+      if (i % 10 != 0)
+        continue;
+      State y = s;
+      Mat6 t = Mat6::Zero();
+      law.step(y, Mat3::Zero(), 1e-7, false, &t);
+      const double g = 0.5 * t(4, 4) / 1e-7; // d sigma_xz / d gamma (Mandel: 2 x (xz, xz))
+      sum += g;
+      sum2 += g * g;
+      ++n;
+    }
+    const double mean = sum / n, sd = std::sqrt(std::max(0.0, sum2 / n - mean * mean));
+    const double exact = complex_modulus(p, 1.0, 1e-7).real();
+    std::printf("gamma_r %g: law's shear stiffness mean %.6g (sd %.2f%%), closed form %.6g, "
+                "difference %.2f%%\n",
+                strain_rate, mean, 100.0 * sd / mean, exact, 100.0 * (mean - exact) / exact);
+    EXPECT_NEAR(mean, exact, 0.06 * exact) << "gamma_r " << strain_rate;
+    // Negative control: the other indexing's closed form is farther than the tolerance (14-15%).
+    Parameters other = p;
+    other.stiffness_strain_rate = strain_rate > 0.0 ? 0.0 : 0.7;
+    const double wrong = complex_modulus(other, 1.0, 1e-7).real();
+    EXPECT_GT(std::abs(mean - wrong), 0.06 * wrong) << "gamma_r " << strain_rate;
+  }
+}
+
 TEST(Oscillation, SteadySpectraPlusOscillationsGiveBackStiffnessAndUnloading) {
   // Noise-free steady spectra at three rates and G', G'' at T = 1e-4 ... 1e-1 (1% errors,
   // --oscillation-loss fit): the fit gives back every stiffness scale and unloading rate, also
