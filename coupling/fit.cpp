@@ -487,11 +487,6 @@ Eigen::VectorXcd modulus_basis(const Parameters& q, const std::vector<Mat6>& G, 
   const Refinement r = refinement_of(q.partition, age_in.gd, q.stiffness_strain_rate);
   const SteadyInputs in = refined_inputs(age_in, r, nullptr);
   const SteadyBasis b = steady_basis(in);
-  std::vector<double> rs_osc = in.rs;
-  if (const char* e = std::getenv("OSC_MEAN_RATE")) {
-    const SteadyInputs osc_in = refined_inputs(inputs_of(q, std::atof(e), nullptr), r, nullptr);
-    rs_osc = osc_in.rs;
-  }
   const AgePartition& part = r.partition;
   const std::size_t K = part.size();
   const double w = 2.0 * 3.14159265358979323846 / period;
@@ -508,13 +503,13 @@ Eigen::VectorXcd modulus_basis(const Parameters& q, const std::vector<Mat6>& G, 
     const Mat6 M = mandel::rotation(cohort_rotation(q.objective_rate, rate, b.mean_age[m]));
     const long col = long(r.stiffness_bin[m]);
     const double kappa = 0.5 * (M * G[r.stiffness_bin[m]] * M.transpose())(4, 4);
-    const cd s = rs_osc[m] + iw, load = p0[m] * kappa * iw;
+    const cd s = in.rs[m] + iw, load = p0[m] * kappa * iw;
     out(col) += load * G2(-s, cd(-in.rg[m]), h[m]);
     if (m + 1 == K)
       continue;
     cd f = load * decayed(s, cd(in.rg[m]), h[m]);
     for (std::size_t k = m + 1; k < K && std::abs(f) > 0.0; ++k) {
-      const cd sk = rs_osc[k] + iw;
+      const cd sk = in.rs[k] + iw;
       out(col) += f * E1(-sk, h[k]);
       f *= k + 1 < K ? std::exp(-sk * h[k]) : cd(0.0);
     }

@@ -1115,9 +1115,8 @@ TEST(FitMain, WritesLawPrmThatPointReads) {
   const Parameters q = read_file(out);
   EXPECT_NEAR(q.c_s, p.c_s, 0.05 * p.c_s); // one rate, 2% hazards: c_s to a few percent
   EXPECT_EQ(q.formation_exponent, 1.0);    // one shear rate: beta is not fitted
-  EXPECT_FALSE(
-      std::ifstream(out + ".part").good()); // --unloading-age strain writes the unloading per
-                                            // strain; without --stiffness-age, or with a
+  EXPECT_FALSE(std::ifstream(out + ".part").good());
+  // --unloading-age strain writes the unloading per strain; without --stiffness-age, or with a
   // value other than time|strain, it is refused and the file kept.
   ASSERT_EQ(fit_main({path, "-o", out, "--quiet", "--stiffness-age", "strain", "--unloading-age",
                       "strain"}),
