@@ -21,6 +21,10 @@
 #include <stdexcept>
 #include <type_traits>
 
+#if ENDURING_DEM_X86
+#include <immintrin.h>
+#endif
+
 namespace enduring::dem {
 
 void Simulation::Tally::add(const Tally& o) {
@@ -236,6 +240,108 @@ inline void wrap_near(const Box& box, Vec3& x) {
     x.y() += L.y();
 }
 
+#if ENDURING_DEM_X86
+/// kick_drift's common pass (a pending kick, no barostat) with the Vec3 arithmetic in AVX
+/// registers (four lanes: the fourth holds a record's scalar and is kept by a blend). The
+/// operations and their order are the scalar pass's (no FMA), so the result is bitwise the
+/// same; the per-particle pass is instruction-bound in scalar code (spills), not memory-bound.
+struct KickDriftAvx {
+  kernel::Hot* hot;
+  kernel::Acc* acc;
+  kernel::Acc* const* bufs;
+  const std::size_t* firsts;
+  unsigned threads;
+  Vec3* position;
+  Vec3* displacement;
+  const double* mass;
+  Box box;
+  double h, dt, rate0, rate1, dg;
+};
+
+struct KickDriftSums {
+  double work = 0.0, work_kick = 0.0, max2 = 0.0;
+};
+
+__attribute__((target("avx2"))) KickDriftSums kick_drift_avx2(const KickDriftAvx& a,
+                                                              std::size_t begin, std::size_t end) {
+  KickDriftSums out;
+  double work = 0.0, work_kick = 0.0, max2 = 0.0;
+  const double h = a.h, dt = a.dt, rate0 = a.rate0, rate1 = a.rate1, dg = a.dg;
+  const Box box = a.box;
+  const __m256d zero = _mm256_setzero_pd(), vdt = _mm256_set1_pd(dt);
+  kernel::Hot* hot = a.hot;
+  kernel::Acc* acc = a.acc;
+  for (std::size_t i = begin; i < end; ++i) {
+    kernel::Hot& e = hot[i];
+    const double hm = h * e.inv_mass, hi = h * e.inv_inertia, m = a.mass[i];
+    const __m256d vhm = _mm256_set1_pd(hm), vhi = _mm256_set1_pd(hi);
+    __m256d f = _mm256_load_pd(acc[i].f.data()), t = _mm256_load_pd(acc[i].t.data());
+    for (unsigned s = 1; s < a.threads && a.firsts[s] <= i; ++s) {
+      kernel::Acc& o = a.bufs[s][i];
+      f = _mm256_add_pd(f, _mm256_load_pd(o.f.data()));
+      t = _mm256_add_pd(t, _mm256_load_pd(o.t.data()));
+      _mm256_store_pd(o.f.data(), zero);
+      _mm256_store_pd(o.t.data(), zero);
+    }
+    const __m256d hf = _mm256_mul_pd(vhm, f), ht = _mm256_mul_pd(vhi, t);
+    // The deferred kick: u = half + hm f, then the SLLOD term on x.
+    const __m256d half = _mm256_load_pd(e.u.data()), w0 = _mm256_load_pd(e.w.data());
+    __m256d u = _mm256_add_pd(half, hf);
+    const double half_x = _mm256_cvtsd_f64(half);
+    const double half_z = _mm_cvtsd_f64(_mm256_extractf128_pd(half, 1));
+    double ux = _mm256_cvtsd_f64(u), uzv = _mm_cvtsd_f64(_mm256_extractf128_pd(u, 1));
+    double uz = 0.5 * (half_z + uzv);
+    ux -= h * rate0 * uz;
+    work_kick -= m * 0.5 * (half_x + ux) * rate0 * uz * h;
+    u = _mm256_blend_pd(u, _mm256_set1_pd(ux), 0x1);
+    __m256d w = _mm256_add_pd(w0, ht);
+    // This step's half kick.
+    const double old_x = ux, old_z = uzv;
+    u = _mm256_add_pd(u, hf);
+    ux = _mm256_cvtsd_f64(u);
+    uzv = _mm_cvtsd_f64(_mm256_extractf128_pd(u, 1));
+    uz = 0.5 * (old_z + uzv);
+    ux -= h * rate0 * uz;
+    work -= m * 0.5 * (old_x + ux) * rate0 * uz * h;
+    u = _mm256_blend_pd(u, _mm256_set1_pd(ux), 0x1);
+    w = _mm256_add_pd(w, ht);
+    // Drift.
+    alignas(32) double d[4];
+    _mm256_store_pd(d, _mm256_mul_pd(u, vdt));
+    Vec3 x = a.position[i];
+    const double z_mid = x.z() + 0.5 * d[2];
+    x.x() += d[0];
+    x.y() += d[1];
+    x.z() += d[2];
+    x.x() += z_mid * dg;
+    wrap_near(box, x);
+    Vec3 pd = a.displacement[i];
+    pd.x() += d[0];
+    pd.y() += d[1];
+    pd.z() += d[2];
+    max2 = std::max(max2, pd.squaredNorm());
+    a.position[i] = x;
+    a.displacement[i] = pd;
+    // The records: the half-step u, w and the predicted up, wp (fourth lanes kept).
+    __m256d up = _mm256_add_pd(u, hf);
+    const double upz = _mm_cvtsd_f64(_mm256_extractf128_pd(up, 1));
+    const double upx = _mm256_cvtsd_f64(up) - h * rate1 * upz;
+    up = _mm256_blend_pd(up, _mm256_set1_pd(upx), 0x1);
+    const __m256d wp = _mm256_add_pd(w, ht);
+    _mm256_store_pd(e.u.data(), _mm256_blend_pd(u, half, 0x8));
+    _mm256_store_pd(e.w.data(), _mm256_blend_pd(w, w0, 0x8));
+    _mm256_store_pd(e.up.data(), _mm256_blend_pd(up, _mm256_load_pd(e.up.data()), 0x8));
+    _mm256_store_pd(e.wp.data(), _mm256_blend_pd(wp, _mm256_load_pd(e.wp.data()), 0x8));
+    _mm256_store_pd(acc[i].f.data(), zero);
+    _mm256_store_pd(acc[i].t.data(), zero);
+  }
+  out.work = work;
+  out.work_kick = work_kick;
+  out.max2 = max2;
+  return out;
+}
+#endif
+
 } // namespace
 
 // The first pass of a step, fused: if pending, the last step's second half kick (kick(): the
@@ -357,9 +463,36 @@ void Simulation::kick_drift() {
     partial_[t].max2 = max2;
     partial_[t].work_kick = work_kick;
   };
+#if ENDURING_DEM_X86
+  const KickDriftAvx avx{hot_.data(),
+                         acc_[0].data(),
+                         acc_ptr_.data(),
+                         table_.ranges_data(),
+                         nt,
+                         system_.position.data(),
+                         peculiar_displacement_.data(),
+                         system_.mass.data(),
+                         system_.box,
+                         h,
+                         dt,
+                         rate0,
+                         rate1,
+                         dg};
+#endif
   pool_->run([&](unsigned t) {
     if (baro)
       pass(std::true_type{}, std::false_type{}, t);
+#if ENDURING_DEM_X86
+    else if (pending && avx2_particles_) {
+      const std::size_t n = system_.size();
+      const KickDriftSums r =
+          kick_drift_avx2(avx, ThreadPool::begin(n, t, nt), ThreadPool::begin(n, t + 1, nt));
+      partial_[t].work = r.work;
+      partial_[t].work_z = 0.0;
+      partial_[t].max2 = r.max2;
+      partial_[t].work_kick = r.work_kick;
+    }
+#endif
     else if (pending)
       pass(std::false_type{}, std::true_type{}, t);
     else
@@ -703,6 +836,15 @@ void Simulation::allow_simd(bool on) {
 #if ENDURING_DEM_X86
   avx2_ = on && cpu_has_avx2();
   avx512_ = on && cpu_has_avx512();
+  avx2_particles_ = on && __builtin_cpu_supports("avx2");
+#else
+  (void)on;
+#endif
+}
+
+void Simulation::allow_simd_particle_pass(bool on) {
+#if ENDURING_DEM_X86
+  avx2_particles_ = on && __builtin_cpu_supports("avx2");
 #else
   (void)on;
 #endif

@@ -160,6 +160,9 @@ public:
   /// Evaluate contacts four at a time (AVX2) even where the eight-lane AVX-512 kernel is
   /// available (tests compare the two; true restores the default).
   void allow_avx512(bool on);
+  /// Run kick_drift's particle pass in scalar code even where AVX2 is available (tests compare
+  /// the two, which are bitwise equal; true restores the default).
+  void allow_simd_particle_pass(bool on);
 
   /// Perturbations between steps (random kicks, prescribed motions in tests): set the
   /// peculiar velocity or the spin of particle i (not booked in the energy ledger). Positions
@@ -235,6 +238,7 @@ private:
   }
   bool avx2_ = cpu_has_avx2();
   bool avx512_ = cpu_has_avx512();
+  bool avx2_particles_ = __builtin_cpu_supports("avx2"); ///< kick_drift_avx2 (no FMA)
 #endif
   double barostat_rate() const;
   double shear_rate_at(double t) const;

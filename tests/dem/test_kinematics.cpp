@@ -579,5 +579,36 @@ TEST(Determinism, DeferredKickEqualsSeparateKick) {
   }
 }
 
+// kick_drift's AVX2 particle pass does the scalar pass's operations in the same order (no
+// FMA), so a run is bitwise the same with either, on one thread and on two (the per-thread
+// force buffers summed in the pass).
+TEST(Kernel, VectorParticlePassEqualsScalarPass) {
+#if ENDURING_DEM_X86
+  if (!__builtin_cpu_supports("avx2"))
+    GTEST_SKIP() << "no AVX2 on this processor";
+#else
+  GTEST_SKIP() << "no vector particle pass on this architecture";
+#endif
+  for (const unsigned threads : {1u, 2u}) {
+    Config cfg;
+    cfg.shear = steady_shear(1.0);
+    cfg.threads = threads;
+    const Simulation::Checkpoint c = dense_sheared_checkpoint(cfg);
+    Simulation vector(cfg, c), scalar(cfg, c), shorter(cfg, c);
+    scalar.allow_simd_particle_pass(false);
+    shorter.allow_simd_particle_pass(false);
+    for (int k = 0; k < 400; ++k) {
+      vector.step();
+      scalar.step();
+      if (k < 399)
+        shorter.step();
+    }
+    EXPECT_TRUE(same_state(vector, scalar)) << "threads = " << threads;
+    EXPECT_FALSE(same_state(shorter, scalar)) << "threads = " << threads;
+    const EnergyLedger lv = vector.observables().ledger, ls = scalar.observables().ledger;
+    EXPECT_EQ(std::memcmp(&lv, &ls, sizeof(EnergyLedger)), 0) << "threads = " << threads;
+  }
+}
+
 } // namespace
 } // namespace enduring::dem
