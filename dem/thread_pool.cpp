@@ -1,7 +1,10 @@
 #include "dem/thread_pool.hpp"
 
 #include <chrono>
+#include <cstdlib>
+#include <cstring>
 #include <sched.h>
+#include <utility>
 
 namespace enduring::dem {
 
@@ -44,7 +47,36 @@ template <class Ready> bool spin_until(Ready ready) {
 
 } // namespace
 
+namespace {
+
+void bind_to(int cpu) {
+  cpu_set_t one;
+  CPU_ZERO(&one);
+  CPU_SET(cpu, &one);
+  sched_setaffinity(0, sizeof one, &one); // the calling thread; a failure leaves it unbound
+}
+
+} // namespace
+
 ThreadPool::ThreadPool(unsigned threads) {
+  const char* env = std::getenv("ENDURING_THREAD_BIND");
+  const bool allowed = !(env && std::strcmp(env, "0") == 0);
+  // The processors to choose from: the caller's affinity when the first pool of the process
+  // was made (a later pool's caller may already be bound by an earlier pool that is alive).
+  static const std::pair<bool, cpu_set_t> process_mask = [] {
+    cpu_set_t m;
+    CPU_ZERO(&m);
+    const bool ok = sched_getaffinity(0, sizeof m, &m) == 0;
+    return std::make_pair(ok, m);
+  }();
+  if (threads > 1 && allowed && process_mask.first &&
+      sched_getaffinity(0, sizeof caller_mask_, &caller_mask_) == 0 &&
+      CPU_COUNT(&process_mask.second) >= int(threads)) {
+    for (int c = 0; c < CPU_SETSIZE && cpus_.size() < threads; ++c)
+      if (CPU_ISSET(c, &process_mask.second))
+        cpus_.push_back(c);
+    bind_to(cpus_[0]);
+  }
   for (unsigned t = 1; t < threads; ++t)
     workers_.emplace_back([this, t] { work(t); });
 }
@@ -58,6 +90,8 @@ ThreadPool::~ThreadPool() {
   start_.notify_all();
   for (std::thread& w : workers_)
     w.join();
+  if (bound())
+    sched_setaffinity(0, sizeof caller_mask_, &caller_mask_);
 }
 
 void ThreadPool::run(const std::function<void(unsigned)>& task) {
@@ -81,6 +115,8 @@ void ThreadPool::run(const std::function<void(unsigned)>& task) {
 }
 
 void ThreadPool::work(unsigned index) {
+  if (bound())
+    bind_to(cpus_[index]);
   std::size_t seen = 0;
   for (;;) {
     const bool ready =

@@ -60,7 +60,9 @@ void declare_run_parameters(params::Registry& r) {
             "T the shortest oscillation period of the schedule. Must not exceed t_c/10.");
   r.declare("Skin", "0.2", P::Double(0), "Verlet-list skin distance.");
   r.declare("Threads", "1", P::Integer(1, 256),
-            "Threads within one box (results are bitwise reproducible for a given count).");
+            "Threads within one box (results are bitwise reproducible for a given count). With "
+            "two or more, each thread is bound to its own processor when the process may use "
+            "enough of them (ENDURING_THREAD_BIND=0 leaves them unbound).");
   r.leave();
 
   params::declare_schedule(r, "steady(rate=0.1, duration=10)");

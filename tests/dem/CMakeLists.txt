@@ -5,7 +5,8 @@ add_executable(test_dem
   test_energy.cpp
   test_barostat.cpp
   test_kinematics.cpp
-  test_preparation.cpp)
+  test_preparation.cpp
+  test_thread_pool.cpp)
 target_link_libraries(test_dem PRIVATE enduring::dem GTest::gtest_main enduring_warnings)
 enduring_add_test(dem test_dem LABELS quick)
 
