@@ -232,18 +232,30 @@ int bench_dem_main(const std::vector<std::string>& args) {
   Gate gate;
   gate.target = &statistics;
   pre.add_observer(gate);
-  std::vector<double> on, off;
-  for (int s = 0; s < steps; ++s)
-    pre.step();
-  for (int w = 0; w < windows; ++w) {
-    on.push_back(time_windows(pre, 1, steps, &gate, true, false)[0]);
-    off.push_back(time_windows(pre, 1, steps, &gate, false, false)[0]);
+  // enduring, 2 threads, from the same positions and velocities (a fresh contact history,
+  // settled over one untimed window). Its windows alternate with the 1-thread windows, so that
+  // the speed-up is measured side by side. It is destroyed before LAMMPS runs: its thread pool
+  // binds this thread to a processor (dem/thread_pool.hpp), which children would inherit.
+  std::vector<double> on, off, twos;
+  {
+    dem::Simulation two(bench_config(2, 1e6, state_strain), state);
+    for (int s = 0; s < steps; ++s) {
+      pre.step();
+      two.step();
+    }
+    for (int w = 0; w < windows; ++w) {
+      on.push_back(time_windows(pre, 1, steps, &gate, true, false)[0]);
+      off.push_back(time_windows(pre, 1, steps, &gate, false, false)[0]);
+      twos.push_back(time_windows(two, 1, steps, nullptr, false, false)[0]);
+    }
   }
   const double ours = median(on) * double(n);
   const double ours_bare = median(off) * double(n);
-  // enduring, 2 threads, from the same positions and velocities.
-  dem::Simulation two(bench_config(2, 1e6, state_strain), state);
-  const double ours2 = median(time_windows(two, windows, steps)) * double(n);
+  const double ours2 = median(twos) * double(n);
+  std::cout << "  windows (particle-steps/s), 1 thread bare / 2 threads:";
+  for (int w = 0; w < windows; ++w)
+    std::cout << ' ' << std::setprecision(3) << off[w] * double(n) << '/' << twos[w] * double(n);
+  std::cout << std::endl;
 
   // LAMMPS from the same state.
   const std::string data = (dir / "strain2.data").string();
