@@ -1,8 +1,8 @@
 // The dense case of issue #3: 4000 spheres from an FCC lattice at theta_p = 0.6, linear model
 // with the paper's defaults, gamma_dot = 0.1, dt = 1e-4, skin 0.2, timed over windows after a
 // strain of 2. LAMMPS (Debian's lmp) runs the same state (written as a data file) in the same
-// invocation on the same cores: bare, with contact tracking (pair tracker), and on 2 MPI
-// ranks. Medians of 5 timed windows; the last lines are machine-readable.
+// invocation on the same cores: bare and with contact tracking (pair tracker), each on 1 core
+// and on 2 MPI ranks. Medians of 5 timed windows; the last lines are machine-readable.
 #include "bench/dem_bench.hpp"
 
 #include "common/error.hpp"
@@ -277,6 +277,7 @@ int bench_dem_main(const std::vector<std::string>& args) {
   const double lmp1 = lammps_run("bare_1", 1, 0);
   const double lmp_tracker = lammps_run("tracker_1", 1, 1);
   const double lmp2 = lammps_run("bare_2ranks", 2, 0);
+  const double lmp2_tracker = lammps_run("tracker_2ranks", 2, 1);
 
   // Memory: peak growth per particle from this case to the state replicated 2x2x2.
   const long ours_small = engine_peak_kb(state, state_strain, 1),
@@ -305,16 +306,19 @@ int bench_dem_main(const std::vector<std::string>& args) {
   std::cout << std::setprecision(4) << "  enduring 1 thread: " << ours << " particle-steps/s\n"
             << "  enduring 2 threads: " << ours2 << "\n  LAMMPS 1 core: " << lmp1
             << "\n  LAMMPS 1 core + pair tracker: " << lmp_tracker
-            << "\n  LAMMPS 2 MPI ranks: " << lmp2 << "\n  peak memory: enduring " << ours_small
+            << "\n  LAMMPS 2 MPI ranks: " << lmp2
+            << "\n  LAMMPS 2 MPI ranks + pair tracker: " << lmp2_tracker << "\n  peak memory: enduring " << ours_small
             << " -> " << ours_big << " kB, LAMMPS " << lmp_small << " -> " << lmp_big << " kB\n"
             << "  enduring 1 thread without the statistics accumulators: " << ours_bare << "\n";
-  std::cout << std::setprecision(6) << "enduring_particle_steps_per_s: " << ours << "\n"
+  // Extra figures first; the issue's lines last, in its order, for scripts.
+  std::cout << std::setprecision(6) << "statistics_overhead: " << ours_bare / ours - 1.0 << "\n"
+            << "lammps_two_rank_speedup: " << lmp2 / lmp1 << "\n"
+            << "lammps_tracker_two_rank_speedup: " << lmp2_tracker / lmp_tracker << "\n"
+            << "enduring_particle_steps_per_s: " << ours << "\n"
             << "lammps_particle_steps_per_s: " << lmp1 << "\n"
             << "ratio_vs_lammps: " << ours / lmp1 << "\n"
             << "ratio_vs_lammps_tracker: " << ours / lmp_tracker << "\n"
-            << "statistics_overhead: " << ours_bare / ours - 1.0 << "\n"
             << "two_thread_speedup: " << ours2 / ours_bare << "\n"
-            << "lammps_two_rank_speedup: " << lmp2 / lmp1 << "\n"
             << "bytes_per_particle: " << bytes << "\n"
             << "lammps_bytes_per_particle: " << lmp_bytes << "\n";
   return 0;
