@@ -20,7 +20,10 @@
 #include <memory>
 #include <mpi.h>
 #include <optional>
+#include <sstream>
+#include <string>
 #include <unistd.h>
+#include <vector>
 
 namespace enduring::dem {
 
@@ -44,12 +47,51 @@ std::string format_seconds(double s) {
 
 System prepare(const PreparationSpec& p) {
   const double mass = sphere_mass(p);
-  System s = p.method == "fcc"
-                 ? fcc_lattice(int(std::lround(std::cbrt(double(p.particles) / 4.0))),
-                               p.volume_fraction, p.radius, mass)
-                 : random_placement(p.particles, p.volume_fraction, p.seed, p.radius, mass);
+  const RadiusDistribution sizes = radius_distribution(p);
+  System s;
+  if (p.method == "fcc") {
+    s = fcc_lattice(int(std::lround(std::cbrt(double(p.particles) / 4.0))), p.volume_fraction,
+                    p.radius, mass);
+  } else if (sizes.monodisperse()) {
+    s = random_placement(p.particles, p.volume_fraction, p.seed, p.radius, mass);
+  } else {
+    const std::vector<double> radii = draw_radii(p.particles, sizes, radii_seed(p));
+    s = random_placement(radii, constant_density_masses(radii, p.radius, mass), p.volume_fraction,
+                         p.seed);
+  }
   assign_random_velocities(s, p.velocity, p.seed + 1);
   return s;
+}
+
+std::string num(double v) {
+  std::ostringstream o;
+  o << v;
+  return o.str();
+}
+
+/// Preparation = state: the time step was checked against the stiffest pair of the radius keys;
+/// refuses a state with smaller or lighter spheres than those keys give (its stiffest pair
+/// could be stiffer).
+void check_state_sizes(const System& s, const PreparationSpec& p) {
+  const RadiusDistribution sizes = radius_distribution(p);
+  const double r_min = sizes.min();
+  const double q = r_min / p.radius;
+  const double m_min = sphere_mass(p) * (q * q * q);
+  const double tol = 1.0 - 1e-12;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (s.radius[i] < tol * r_min)
+      throw InputError("Particles/Radius", num(p.radius),
+                       "the state has a sphere of radius " + num(s.radius[i]) +
+                           ", below the smallest radius " + num(r_min) +
+                           " of Radius, Radius distribution and Radius spread, which set the "
+                           "time step rule: give the sizes the state was made with");
+    if (s.mass[i] < tol * m_min)
+      throw InputError("Particles/Density", num(p.density),
+                       "the state has a sphere of mass " + num(s.mass[i]) +
+                           ", below the smallest mass " + num(m_min) +
+                           " of the radius keys and Density, which set the time step rule: give "
+                           "the sizes and density the state was made with");
+  }
 }
 
 /// Initializes MPI if nobody has (a plain run is a one-rank world) and finalizes what it began.
@@ -147,6 +189,7 @@ int dem_main(const std::vector<std::string>& args) {
                        "one state file, or one per MPI rank (" + std::to_string(mpi.size) + ")");
     branch = read_state(files.size() == 1 ? files[0] : files[std::size_t(mpi.rank)],
                         spec.config.contact, spec.config.seed);
+    check_state_sizes(branch->checkpoint.system, spec.preparation);
     spec.config.initial_strain = branch->strain;
   }
 

@@ -19,18 +19,34 @@ void declare_run_parameters(params::Registry& r) {
   r.enter("Particles");
   r.declare("Preparation", "fcc", P::Selection("fcc|random|state"),
             "Initial state with no contacts at t = 0 (paper Sec. III): an FCC lattice with "
-            "random velocities (needs Number = 4 k^3 and volume fraction <= 0.7405), or random "
-            "placement grown to the volume fraction (volume fraction <= 0.62); or state: branch "
-            "from a state an earlier run wrote at one of its Output/State times (particles, "
-            "contacts with their ages and springs, strain), its time becoming t = 0; Number and "
-            "Volume fraction are then ignored.");
+            "random velocities (needs Number = 4 k^3, volume fraction <= 0.7405 and equal "
+            "spheres), or random placement grown to the volume fraction counting the actual "
+            "sphere volumes (volume fraction <= 0.62; sizes from Radius distribution); or state: "
+            "branch from a state an earlier run wrote at one of its Output/State times "
+            "(particles, contacts with their ages and springs, strain), its time becoming t = 0; "
+            "Number and Volume fraction are then ignored, and the radius keys only set the time "
+            "step rule (the state's spheres must not be smaller or lighter than they give).");
   r.declare("State file", "", P::Anything(),
             "Preparation = state: the state file (NAME.stateK.h5), or a comma-separated list of "
             "one per MPI rank (an ensemble branching from states of one pre-shear taken at "
             "different times).");
   r.declare("Number", "4000", P::Integer(2, 50000000), "Number of spheres.");
   r.declare("Volume fraction", "0.6", P::Double(0.01, 0.7405), "Solid volume fraction theta_p.");
-  r.declare("Radius", "1", P::Double(1e-12), "Mean sphere radius R (code units: 1).");
+  r.declare("Radius", "1", P::Double(1e-12),
+            "Sphere radius R (code units: 1): every radius (mono), the mean (uniform) or the "
+            "median (lognormal) of the size distribution.");
+  r.declare("Radius distribution", "mono", P::Selection("mono|uniform|lognormal"),
+            "Sphere sizes (Preparation = random only; fcc needs mono): mono, every radius R; "
+            "uniform, radii uniform in [R(1 - s), R(1 + s)]; lognormal, ln(r/R) normal with "
+            "standard deviation s (median R), truncated at 3 s. s is Radius spread; the radii "
+            "are drawn with Seed + 3. Masses follow a constant density, m = (r/R)^3 m_R with "
+            "m_R the mass of a sphere of radius R; moments of inertia 2/5 m r^2. Contacts use "
+            "the pair radius 2 R_a R_b/(R_a + R_b) and the reduced mass m_a m_b/(m_a + m_b); "
+            "the time step rule uses the stiffest pair the distribution can give.");
+  r.declare("Radius spread", "0", P::Double(0, 0.9),
+            "s of Radius distribution: the relative half-width (uniform, s <= 0.9) or the "
+            "standard deviation of ln r (lognormal, s <= 0.5); must be 0 for mono. 0 gives "
+            "equal spheres whatever the distribution.");
   r.declare("Density", "0", P::Double(0),
             "Solid density; 0 gives mass 1 to a sphere of radius 1 (the paper's units).");
   r.declare("Initial velocity", "0.1", P::Double(0),
@@ -50,14 +66,15 @@ void declare_run_parameters(params::Registry& r) {
   r.declare("Friction", "0.3", P::Double(0), "Coulomb friction coefficient mu.");
   r.declare("Tangential damping", "0", P::Double(0), "eta_t of the tangential dashpot.");
   r.declare("Expected max overlap", "0.02", P::Double(1e-6, 0.5),
-            "Largest expected overlap / R, used for the Hertz collision time that sets the "
-            "default time step and the dt <= t_c/10 check.");
+            "Largest expected overlap / R_pair (the pair radius; R for equal spheres), used for "
+            "the Hertz collision time that sets the default time step and the dt <= t_c/10 check.");
   r.leave();
 
   r.enter("Numerics");
   r.declare("Time step", "0", P::Double(0),
-            "Time step; 0 selects min(t_c/50, T/200) with t_c the stiffest collision time and "
-            "T the shortest oscillation period of the schedule. Must not exceed t_c/10.");
+            "Time step; 0 selects min(t_c/50, T/200) with t_c the collision time of the stiffest "
+            "pair the size distribution can give and T the shortest oscillation period of the "
+            "schedule. Must not exceed t_c/10.");
   r.declare("Skin", "0.2", P::Double(0), "Verlet-list skin distance.");
   r.declare("Threads", "1", P::Integer(1, 256),
             "Threads within one box (results are bitwise reproducible for a given count). With "
@@ -135,9 +152,35 @@ double stiffest_collision_time(const ContactConfig& c, double radius, double mas
   return damped_collision_time(k, m_eff, c.damping); // 0 if overdamped
 }
 
+double stiffest_collision_time(const ContactConfig& c, const RadiusDistribution& d, double mass,
+                               double max_overlap) {
+  if (d.monodisperse())
+    return stiffest_collision_time(c, d.radius, mass, max_overlap);
+  // Equal pairs of radius r: k = s/r, m_eff = m(r)/2 with m(r) = rho r^3.
+  const double s = c.exponent == 1.0 ? c.kn : 1.5 * c.kn * std::sqrt(max_overlap);
+  const double rho = mass / (d.radius * d.radius * d.radius);
+  auto equal_pair = [&](double r) {
+    const double q = r / d.radius;
+    return damped_collision_time(s / r, 0.5 * (mass * (q * q * q)), c.damping);
+  };
+  const double r_min = d.min();
+  if (equal_pair(r_min) == 0.0)
+    return 0.0; // the smallest spheres' contact is overdamped
+  const double r_star = c.damping * std::sqrt(0.75 / (s * rho));
+  return equal_pair(std::clamp(r_star, r_min, d.max()));
+}
+
 double sphere_mass(const PreparationSpec& p) {
   return p.density > 0 ? p.density * 4.0 / 3.0 * units::pi * std::pow(p.radius, 3)
                        : std::pow(p.radius, 3);
+}
+
+RadiusDistribution radius_distribution(const PreparationSpec& p) {
+  RadiusDistribution d;
+  d.kind = p.distribution;
+  d.radius = p.radius;
+  d.spread = p.spread;
+  return d;
 }
 
 namespace {
@@ -155,6 +198,20 @@ RunSpec read_run_parameters(const params::Registry& r) {
   p.particles = static_cast<std::size_t>(r.get_integer("Particles/Number"));
   p.volume_fraction = r.get_double("Particles/Volume fraction");
   p.radius = r.get_double("Particles/Radius");
+  p.distribution = parse_radius_distribution(r.get("Particles/Radius distribution"),
+                                             "Particles/Radius distribution");
+  p.spread = r.get_double("Particles/Radius spread");
+  if (p.distribution == RadiusDistribution::Kind::mono && p.spread != 0.0)
+    throw InputError("Particles/Radius spread", str(p.spread),
+                     "0 with Radius distribution = mono (a spread needs uniform or lognormal)");
+  if (p.distribution == RadiusDistribution::Kind::lognormal &&
+      p.spread > RadiusDistribution::max_lognormal_spread)
+    throw InputError("Particles/Radius spread", str(p.spread),
+                     "in [0, 0.5] for Radius distribution = lognormal (sigma of ln r)");
+  if (p.method == "fcc" && !radius_distribution(p).monodisperse())
+    throw InputError("Particles/Radius distribution", r.get("Particles/Radius distribution"),
+                     "mono (or Radius spread = 0) with Preparation = fcc, a lattice of equal "
+                     "spheres; use Preparation = random for a size distribution");
   p.density = r.get_double("Particles/Density");
   p.velocity = r.get_double("Particles/Initial velocity");
   p.seed = static_cast<std::uint64_t>(r.get_integer("Particles/Seed"));
@@ -178,7 +235,11 @@ RunSpec read_run_parameters(const params::Registry& r) {
                        "an FCC preparation needs 4 k^3 spheres (e.g. 256, 500, 864, 2048, 4000)");
   } else if (p.volume_fraction > 0.62) {
     throw InputError("Particles/Volume fraction", str(p.volume_fraction),
-                     "random placement reaches at most 0.62 (below random close packing); use fcc");
+                     radius_distribution(p).monodisperse()
+                         ? "random placement reaches at most 0.62 (below random close packing); "
+                           "use fcc"
+                         : "random placement reaches at most 0.62 (below random close packing), "
+                           "also with a size distribution");
   }
 
   ContactConfig& c = s.config.contact;
@@ -206,7 +267,7 @@ RunSpec read_run_parameters(const params::Registry& r) {
     throw InputError("Schedule/Units", s.config.shear.units(),
                      "the DEM runs in nondimensional units");
 
-  const double t_c = stiffest_collision_time(c, p.radius, sphere_mass(p),
+  const double t_c = stiffest_collision_time(c, radius_distribution(p), sphere_mass(p),
                                              r.get_double("Contact/Expected max overlap"));
   double period = INFINITY;
   for (const auto& seg : s.config.shear.segments())

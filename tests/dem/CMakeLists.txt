@@ -5,6 +5,7 @@ add_executable(test_dem
   test_energy.cpp
   test_barostat.cpp
   test_kinematics.cpp
+  test_polydisperse.cpp
   test_preparation.cpp
   test_thread_pool.cpp)
 target_link_libraries(test_dem PRIVATE enduring::dem GTest::gtest_main enduring_warnings)

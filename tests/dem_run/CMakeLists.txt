@@ -13,3 +13,13 @@ set_tests_properties(dem_run_branch PROPERTIES LABELS "quick" TIMEOUT 300)
 add_test(NAME dem_run_spectrum_snapshot COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/spectrum_snapshot.sh
                                                 $<TARGET_FILE:enduring>)
 set_tests_properties(dem_run_spectrum_snapshot PROPERTIES LABELS "quick" TIMEOUT 300)
+# Size distributions (Particles/Radius distribution): the time step rule and the key checks
+# (GoogleTest), and the front end end to end (bad input, a polydisperse run, branches).
+add_executable(test_dem_run_polydisperse test_polydisperse_parameters.cpp)
+target_link_libraries(test_dem_run_polydisperse PRIVATE enduring::dem_run GTest::gtest_main
+                                                        enduring_warnings)
+enduring_add_test(dem_run_polydisperse_parameters test_dem_run_polydisperse LABELS quick)
+add_test(NAME dem_run_polydisperse COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/polydisperse.sh
+                                           $<TARGET_FILE:enduring>)
+set_tests_properties(dem_run_polydisperse PROPERTIES LABELS "quick" TIMEOUT 300
+                     ENVIRONMENT "${ENDURING_MPI_ENV}")
