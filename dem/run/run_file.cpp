@@ -57,8 +57,9 @@ RunFileWriter::RunFileWriter(const std::string& path, const std::string& resolve
   h5::Location g = file_.group("series");
   g.attr("rates", "formation_rate and breakage_rate: contacts formed (broken) per particle per "
                   "unit time over the interval since the previous sample, 2 x events / (N dt)");
-  g.attr("energies", "work: integral of V gamma_dot sigma_xz; dissipated_*: accumulated since "
-                     "t = 0; kinetic energies use peculiar velocities");
+  g.attr("energies", "work: integral of V gamma_dot sigma_xz plus the kicks' kinetic energy and "
+                     "the barostat's integral of V eps_dot_z sigma_zz; dissipated_*: accumulated "
+                     "since t = 0; kinetic energies use peculiar velocities");
   for (const auto& n : series_names())
     series_.emplace(n, g.series(n, {}));
   dashpot_ = std::make_unique<h5::Series>(g.series("sigma_contact_dashpot", {3, 3}));
