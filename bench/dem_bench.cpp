@@ -307,8 +307,9 @@ int bench_dem_main(const std::vector<std::string>& args) {
             << "  enduring 2 threads: " << ours2 << "\n  LAMMPS 1 core: " << lmp1
             << "\n  LAMMPS 1 core + pair tracker: " << lmp_tracker
             << "\n  LAMMPS 2 MPI ranks: " << lmp2
-            << "\n  LAMMPS 2 MPI ranks + pair tracker: " << lmp2_tracker << "\n  peak memory: enduring " << ours_small
-            << " -> " << ours_big << " kB, LAMMPS " << lmp_small << " -> " << lmp_big << " kB\n"
+            << "\n  LAMMPS 2 MPI ranks + pair tracker: " << lmp2_tracker
+            << "\n  peak memory: enduring " << ours_small << " -> " << ours_big << " kB, LAMMPS "
+            << lmp_small << " -> " << lmp_big << " kB\n"
             << "  enduring 1 thread without the statistics accumulators: " << ours_bare << "\n";
   // Extra figures first; the lines last, in its order, for scripts.
   std::cout << std::setprecision(6) << "statistics_overhead: " << ours_bare / ours - 1.0 << "\n"
