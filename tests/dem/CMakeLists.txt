@@ -5,6 +5,7 @@ add_executable(test_dem
   test_energy.cpp
   test_barostat.cpp
   test_kinematics.cpp
+  test_oscillation.cpp
   test_polydisperse.cpp
   test_preparation.cpp
   test_thread_pool.cpp)

@@ -219,6 +219,13 @@ TEST(Collision, DampedHertzMatchesConvergedOde) {
   // The DEM uses half-step velocities in the dashpot (first order in R_e dt / m_eff ~ 4e-5).
   EXPECT_NEAR(duration, t2, 1e-3 * t2);
   EXPECT_NEAR(col.restitution, e2, 1e-3 * e2);
+  // The numbers for v = 0.2, R_e = 20.04, K_n = 2e5, R = 1, m = 1, to the precision
+  // they are printed with (one unit of the last digit): the converged ODE and the DEM. The DEM
+  // agrees with the ODE to better than 1e-5 relative, well inside these bounds.
+  EXPECT_NEAR(t2, 2.741e-2, 0.001e-2);
+  EXPECT_NEAR(e2, 0.542, 0.001);
+  EXPECT_NEAR(duration, 2.741e-2, 0.001e-2);
+  EXPECT_NEAR(col.restitution, 0.542, 0.001);
 }
 
 } // namespace

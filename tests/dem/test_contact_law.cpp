@@ -31,6 +31,34 @@ TEST(TangentialLaw, SlidesAtCoulombLimitAndRescalesSpring) {
   EXPECT_NEAR(s.dissipated_dashpot, 0.0, 1e-20); // a sticking spring stores all its work
 }
 
+/// The optional tangential dashpot before slip: the force on a from b is the spring part plus
+/// eta_t v_t (v_t of b relative to a), i.e. the force on b is -K_t s - eta_t v_t; the dashpot
+/// does not enter the stored spring, and its dissipation is the trapezoidal work minus the
+/// stored-energy change.
+TEST(TangentialLaw, DashpotAddsEtaTimesTangentialVelocityBeforeSlip) {
+  ContactConfig c;
+  c.tangential_damping = 7.5;
+  const TangentialLaw law(c);
+  const double r_pair = 0.8, kt = law.stiffness(r_pair);
+  ASSERT_NEAR(kt, c.kt_ratio * c.kn / r_pair, 1e-12 * kt);
+  const Vec3 s_old(1e-4, -2e-4, 0.0), ds(3e-6, 1e-6, 0.0), vt(0.3, 0.1, 0.0);
+  const Vec3 f_old = kt * s_old + c.tangential_damping * Vec3(0.25, 0.15, 0.0);
+  const double fn = 1e4; // mu F_n = 3000 >> |F_t| ~ 15: sticking
+  const TangentialForce t = law(s_old, f_old, ds, vt, fn, r_pair);
+  ASSERT_FALSE(t.sliding);
+  const Vec3 spring = s_old + ds;
+  const Vec3 expected = kt * spring + c.tangential_damping * vt;
+  EXPECT_NEAR((t.force - expected).norm(), 0.0, 1e-13 * expected.norm());
+  // The dashpot part is a sizeable share of the force (the check above would see it missing).
+  EXPECT_GT((c.tangential_damping * vt).norm(), 0.1 * expected.norm());
+  EXPECT_NEAR((t.spring - spring).norm(), 0.0, 1e-18);
+  EXPECT_NEAR(t.elastic_energy, 0.5 * kt * spring.squaredNorm(), 1e-15);
+  const double dissipated =
+      0.5 * (f_old + expected).dot(ds) - 0.5 * kt * (spring.squaredNorm() - s_old.squaredNorm());
+  EXPECT_NEAR(t.dissipated_dashpot, dissipated, 1e-12 * std::abs(dissipated));
+  EXPECT_GT(t.dissipated_dashpot, 0.0);
+}
+
 TEST(TangentialLaw, CarrySpringKeepsLengthAndFollowsRotation) {
   const Vec3 s(0.0, 0.3, 0.0), n0(1, 0, 0);
   const Mat3 q = rotation(Vec3(0, 0, 1), 0.2);
@@ -71,6 +99,63 @@ TEST(ContactTable, SlidingContactForceEqualsMuTimesNormalForce) {
   EXPECT_GT(sim.torque(0).z(), 0.0);
   EXPECT_GT(sim.torque(1).z(), 0.0);
   EXPECT_NEAR(sim.torque(0).z(), sim.torque(1).z(), 1e-12 * std::abs(sim.torque(0).z()));
+}
+
+/// The tangential dashpot inside the engine: two very heavy spheres (forces do not change their
+/// velocities or spins) pressed together, sliding past each other with known velocities and
+/// spins, tangential damping on and no slip. The contact-point velocity of j relative to i is
+/// v = u_j - u_i - (a_i w_i + a_j w_j) x n (arms a = R - Delta/2), its tangential part
+/// v_t = v - (v.n) n, and the tangential force on j is -K_t s - eta_t v_t (on i the opposite),
+/// with s the stored spring. The engine evaluates the dashpot with velocities predicted for the
+/// evaluation time, u + dt/2 F/m, which differ from u by F dt / (2 m) ~ 1e-16 here.
+TEST(ContactTable, TangentialDashpotForceIsSpringPlusEtaTimesVelocity) {
+  Config cfg;
+  cfg.contact.mu = 1e6; // no slip
+  cfg.contact.tangential_damping = 40.0;
+  const double heavy = 1e14, dt = cfg.dt;
+  const Vec3 u0(0.01, -0.5, 0.1), u1(-0.01, 0.5, -0.1); // approaching slowly, sliding in y, z
+  const Vec3 w0(0.0, 0.2, 0.3), w1(0.1, 0.0, -0.2);
+  System s;
+  s.box.length = Vec3::Constant(20.0);
+  s.add(Vec3(-0.99975, 0, 0), u0, w0, 1.0, heavy);
+  s.add(Vec3(0.99975, 0, 0), u1, w1, 1.0, heavy);
+  Simulation sim(cfg, s);
+  struct Last : ContactObserver {
+    int n = 0;
+    ContactSample c;
+    void sample(const ContactSample& x) override {
+      ++n;
+      c = x;
+    }
+  };
+  const double kt = cfg.contact.kt_ratio * cfg.contact.kn; // R_pair = 1
+  for (int k = 1; k <= 20; ++k) {
+    sim.step();
+    Last last;
+    sim.sample_contacts(last);
+    ASSERT_EQ(last.n, 1);
+    const ContactSample& c = last.c;
+    const System& sys = sim.system();
+    ASSERT_NEAR((sys.velocity[1] - u1).norm(), 0.0, 1e-12); // heavy: motion unchanged
+    ASSERT_NEAR((sys.spin[0] - w0).norm(), 0.0, 1e-12);
+    const double arm = 1.0 - 0.5 * c.overlap;
+    const Vec3 v = u1 - u0 - (arm * w0 + arm * w1).cross(c.normal);
+    const Vec3 vt = v - v.dot(c.normal) * c.normal;
+    const Vec3 on_j = -kt * c.spring - cfg.contact.tangential_damping * vt;
+    // The tangential force on j from the contact (the sample's force is on i from j), and the
+    // tangential part of the total force on particle 1, the contact's only force; to round-off
+    // (1e-9 with margin: the normal is recomputed from the stored branch, the predicted
+    // velocities differ from u by 1e-16), while a missing or halved dashpot is off by > 0.1.
+    EXPECT_NEAR((-c.tangential - on_j).norm(), 0.0, 1e-9 * on_j.norm()) << "step " << k;
+    const Vec3 f1 = sim.force(1);
+    EXPECT_NEAR((f1 - f1.dot(c.normal) * c.normal - on_j).norm(), 0.0, 1e-9 * on_j.norm());
+    // The spring itself: it grows by v_t dt per step (plus the evaluation at t = 0) while its
+    // direction turns only slowly, so |s| = (k + 1) |v_t| dt to the O(|w| k dt) twist and tilt
+    // of the contact frame over the run (< 1e-2 relative: the bound is loose on purpose).
+    EXPECT_NEAR(c.spring.norm(), double(k + 1) * vt.norm() * dt,
+                1e-2 * double(k + 1) * vt.norm() * dt);
+    EXPECT_GT((cfg.contact.tangential_damping * vt).norm(), 0.2 * on_j.norm());
+  }
 }
 
 /// Very heavy spheres (forces do not change their motion) in contact; build a spring by a

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 namespace enduring::dem {
 namespace {
@@ -22,8 +23,8 @@ System dense_fluid(std::uint64_t seed) {
   return s;
 }
 
-/// Maximum of |E(t) - E(0)| / E(0) over `steps` steps.
-double max_energy_error(double dt, int steps, double exponent) {
+/// (E(t_k) - E(0)) / E(0) after each of `steps` steps, without dissipation.
+std::vector<double> energy_errors(double dt, int steps, double exponent) {
   Config cfg;
   cfg.dt = dt;
   cfg.contact.damping = 0.0;
@@ -31,19 +32,103 @@ double max_energy_error(double dt, int steps, double exponent) {
   cfg.contact.exponent = exponent;
   Simulation sim(cfg, dense_fluid(7));
   const double e0 = sim.observables().energy();
-  double worst = 0.0;
+  std::vector<double> err;
+  err.reserve(std::size_t(steps));
   for (int k = 0; k < steps; ++k) {
     sim.step();
-    worst = std::max(worst, std::abs(sim.observables().energy() - e0) / e0);
+    err.push_back((sim.observables().energy() - e0) / e0);
   }
+  return err;
+}
+
+/// Maximum of |E(t) - E(0)| / E(0) over `steps` steps.
+double max_energy_error(double dt, int steps, double exponent) {
+  double worst = 0.0;
+  for (const double e : energy_errors(dt, steps, exponent))
+    worst = std::max(worst, std::abs(e));
   return worst;
+}
+
+/// Least-squares slope of y[k] against t = (k + 1) dt over k in [begin, end).
+double slope(const std::vector<double>& y, std::size_t begin, std::size_t end, double dt) {
+  double st = 0, sy = 0;
+  for (std::size_t k = begin; k < end; ++k) {
+    st += double(k + 1) * dt;
+    sy += y[k];
+  }
+  const double n = double(end - begin), tm = st / n, ym = sy / n;
+  double stt = 0, sty = 0;
+  for (std::size_t k = begin; k < end; ++k) {
+    const double t = double(k + 1) * dt - tm;
+    stt += t * t;
+    sty += t * (y[k] - ym);
+  }
+  return sty / stt;
+}
+
+/// Secular drift of a relative energy error e[k] = e(t = (k + 1) dt) (e(0) = 0): the
+/// least-squares slope over the second half times the run's duration T, and the standard
+/// deviation that statistic has if the error is a zero-mean random walk with the diffusion D the
+/// first half shows, D = <(e(t + tau) - e(t))^2> / tau over its blocks of `block` steps. For a
+/// random walk (Brownian motion) the least-squares slope over a window W has variance 6 D / (5 W).
+struct Drift {
+  double drift = 0.0, sigma = 0.0;
+};
+Drift drift_of(const std::vector<double>& e, double dt, std::size_t block) {
+  const std::size_t n = e.size(), half = n / 2;
+  const double duration = double(n) * dt, window = double(n - half) * dt;
+  double sum2 = 0.0, prev = 0.0;
+  std::size_t blocks = 0;
+  for (std::size_t k = block - 1; k < half; k += block, ++blocks) {
+    sum2 += (e[k] - prev) * (e[k] - prev);
+    prev = e[k];
+  }
+  const double diffusion = sum2 / double(blocks) / (double(block) * dt);
+  Drift d;
+  d.drift = slope(e, half, n, dt) * duration;
+  d.sigma = duration * std::sqrt(6.0 * diffusion / (5.0 * window));
+  return d;
 }
 
 TEST(Energy, ConservedWithoutDissipation) {
   // dt = 1e-4 ~ t_c/50 (t_c = pi sqrt(m_eff R / K_n) = 4.97e-3 without damping).
-  const double err = max_energy_error(1e-4, 100000, 1.0);
+  const double dt = 1e-4;
+  const std::vector<double> e = energy_errors(dt, 100000, 1.0);
+  double err = 0.0;
+  for (const double x : e)
+    err = std::max(err, std::abs(x));
   std::printf("energy, linear, 1e5 steps at dt = 1e-4: max |dE|/E = %.3e\n", err);
   EXPECT_LT(err, 1e-3);
+  // Without secular drift. The error is not a bounded oscillation here but a zero-mean random
+  // walk: each contact starts and ends between steps, where the linear force has a kink, and
+  // leaves an O(K_n v^2 dt^2) error of either sign (measured: <(de)^2>/tau is flat, 3e-9 per
+  // unit time, from tau = 0.05 to 5; it falls 13-fold at dt/2). So the fluctuation of the first
+  // half is measured as that walk's diffusion (blocks of 0.1), and the drift statistic (slope
+  // over the second half x duration) must stay within 3 standard deviations of what such a walk
+  // gives: over 24 seeds |drift|/sigma was at most 1.5 (rms 0.7, no common sign). A steady loss
+  // (a normal dashpot R_e = 5e-3, 2.5e-4 of the paper's) gives 4.3 sigma. With one run of this
+  // walk the resolution, 3 sigma ~ 9e-4 over t = 10, is about the maximum-error bound itself;
+  // the Hertz test below resolves a drift rate 15 times smaller.
+  const Drift d = drift_of(e, dt, 1000);
+  std::printf("energy drift: slope x duration = %.3e, random-walk sigma = %.3e (%.2f sigma)\n",
+              d.drift, d.sigma, d.drift / d.sigma);
+  EXPECT_LT(std::abs(d.drift), 3.0 * d.sigma);
+}
+
+TEST(Energy, HertzErrorHasNoSecularDrift) {
+  // The Hertz force has no kink at contact (dF/dDelta = 0 at Delta = 0), so its error is 40
+  // times smaller and mostly a bounded fluctuation: the same statistic resolves a drift of
+  // 5e-5 over t = 5 (the block diffusion at tau = 0.1 overstates the slower diffusion at longer
+  // lags, so sigma is an upper bound here: over 8 seeds |drift|/sigma <= 0.3). A normal dashpot
+  // R_e = 1e-4 (5e-6 of the paper's) drifts by 3.6 sigma, with a maximum error of only 6e-5.
+  const double dt = 1e-4;
+  const std::vector<double> e = energy_errors(dt, 50000, 1.5);
+  const Drift d = drift_of(e, dt, 1000);
+  std::printf("energy drift, Hertz: slope x duration = %.3e, random-walk sigma = %.3e (%.2f "
+              "sigma)\n",
+              d.drift, d.sigma, d.drift / d.sigma);
+  EXPECT_LT(std::abs(d.drift), 3.0 * d.sigma);
+  EXPECT_LT(d.sigma, 3e-5); // the statistic is that sensitive (measured 1e-5)
 }
 
 TEST(Energy, ErrorIsSecondOrderInTimeStep) {

@@ -53,7 +53,13 @@ for mode in restart-missing leftover; do
   rm -f out.h5.ckpt
   [[ $(md5sum out.h5) == "$before" ]] || { echo "FAIL $mode: out.h5 was changed"; fail=1; }
 done
-"$enduring" dem does-not-exist.prm -o out.h5 2> stderr.txt; rc=$?
-if [[ $rc -ne 2 ]] || ! grep -q "does-not-exist.prm" stderr.txt; then echo "FAIL missing file: rc=$rc"; fail=1; else echo "ok   missing file: $(cat stderr.txt)"; fi
+# A missing case file: exactly one line on stderr naming it, nothing on stdout, exit code 2, no
+# output written.
+"$enduring" dem does-not-exist.prm -o out.h5 > stdout.txt 2> stderr.txt; rc=$?
+lines=$(wc -l < stderr.txt)
+if [[ $rc -ne 2 ]] || [[ $lines -ne 1 ]] || [[ -s stdout.txt ]] || ! grep -q "does-not-exist.prm" stderr.txt; then
+  echo "FAIL missing file: rc=$rc lines=$lines: $(cat stderr.txt) $(cat stdout.txt)"; fail=1
+else echo "ok   missing file: $(cat stderr.txt)"; fi
+[[ ! -e out.h5.part ]] || { echo "FAIL missing file: out.h5.part was written"; fail=1; }
 [[ $(md5sum out.h5) == "$before" ]] || { echo "FAIL: out.h5 was changed"; fail=1; }
 exit $fail
