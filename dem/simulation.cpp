@@ -369,6 +369,8 @@ void Simulation::kick_drift() {
     box.le_offset = std::fmod(box.le_offset + lz_mid * dg, box.length.x());
     if (box.le_offset < 0.0)
       box.le_offset += box.length.x();
+    if (box.le_offset >= box.length.x()) // -tiny + L_x rounds to L_x (Box::set_strain)
+      box.le_offset = 0.0;
     box.length.z() *= lambda;
   } else {
     system_.box.set_strain(strain());

@@ -63,6 +63,8 @@ struct Box {
     le_offset = std::fmod(length.z() * strain, length.x());
     if (le_offset < 0.0)
       le_offset += length.x();
+    if (le_offset >= length.x()) // -tiny + L_x rounds to L_x: the same image as 0
+      le_offset = 0.0;
   }
 };
 

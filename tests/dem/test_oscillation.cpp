@@ -78,14 +78,13 @@ TEST(Oscillation, StrainAndLeesEdwardsOffsetFollowTheSchedule) {
       const Box& box = sim.system().box;
       max_offset_error =
           std::max(max_offset_error, periodic_distance(box.le_offset, offset_of(lz, lx, g), lx));
-      // Box documents [0, L_x); an offset of exactly L_x (equivalent to 0) occurs when L_z gamma
-      // is a tiny negative number: fmod gives -1e-16, and -1e-16 + L_x rounds to L_x.
+      // Box documents [0, L_x). When L_z gamma is a tiny negative number fmod gives -1e-16, and
+      // -1e-16 + L_x rounds to L_x: Box::set_strain maps that to 0 (the same image). Counted: the
+      // phase pi/2 run ends its whole cycles there.
       ASSERT_GE(box.le_offset, 0.0);
-      ASSERT_LE(box.le_offset, lx);
-      if (box.le_offset == lx) {
+      ASSERT_LT(box.le_offset, lx) << "t = " << t;
+      if (lz * g < 0.0 && lz * g > -1e-15 * lx)
         ++offset_at_lx;
-        ASSERT_LT(std::abs(lz * g), 1e-15 * lx) << "t = " << t;
-      }
       // The particle.
       const double z = x0.z() + u0.z() * t;
       const double x = x0.x() + u0.x() * t + x0.z() * g +
@@ -99,7 +98,7 @@ TEST(Oscillation, StrainAndLeesEdwardsOffsetFollowTheSchedule) {
       ASSERT_NEAR(u.x(), u0.x() - u0.z() * g, 1e-7); // peculiar u_x, continuous across the face
     }
     std::printf("oscillation phase %.3f: max |strain error| %.2e, max offset error %.2e, "
-                "max x error %.2e, min strain %.3f, offset == L_x at %d steps\n",
+                "max x error %.2e, min strain %.3f, tiny negative L_z gamma at %d steps\n",
                 phase, max_strain_error, max_offset_error, max_x_error, min_strain, offset_at_lx);
     EXPECT_TRUE(crossed);
     // The exact integral of the schedule at t = k dt against the closed form: the same formula
