@@ -66,9 +66,12 @@ System fcc_lattice(int cells, double volume_fraction, double radius, double mass
   System s;
   s.box.length = Vec3::Constant(cells * a);
   const double basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
-  for (int ix = 0; ix < cells; ++ix)
+  // Numbered layer by layer in z (z slowest): the threads' particle ranges are then z slabs,
+  // which simple shear in x with its gradient in z keeps apart (docs/performance.md, session 11:
+  // far fewer lines shared between the threads than with x slowest).
+  for (int iz = 0; iz < cells; ++iz)
     for (int iy = 0; iy < cells; ++iy)
-      for (int iz = 0; iz < cells; ++iz)
+      for (int ix = 0; ix < cells; ++ix)
         for (const auto& b : basis) {
           const Vec3 x = (Vec3(ix + b[0], iy + b[1], iz + b[2]) + Vec3::Constant(0.25)) * a -
                          0.5 * s.box.length;
