@@ -264,7 +264,6 @@ struct KickDriftSums {
 
 __attribute__((target("avx2"))) KickDriftSums kick_drift_avx2(const KickDriftAvx& a,
                                                               std::size_t begin, std::size_t end) {
-  KickDriftSums out;
   double work = 0.0, work_kick = 0.0, max2 = 0.0;
   const double h = a.h, dt = a.dt, rate0 = a.rate0, rate1 = a.rate1, dg = a.dg;
   const Box box = a.box;
@@ -335,10 +334,7 @@ __attribute__((target("avx2"))) KickDriftSums kick_drift_avx2(const KickDriftAvx
     _mm256_store_pd(acc[i].f.data(), zero);
     _mm256_store_pd(acc[i].t.data(), zero);
   }
-  out.work = work;
-  out.work_kick = work_kick;
-  out.max2 = max2;
-  return out;
+  return {work, work_kick, max2};
 }
 #endif
 
@@ -366,11 +362,7 @@ void Simulation::kick_drift() {
     // The Lees–Edwards offset grows by L_z dgamma (continuous while L_z changes).
     Box& box = system_.box;
     const double lz_mid = 0.5 * (1.0 + lambda) * box.length.z();
-    box.le_offset = std::fmod(box.le_offset + lz_mid * dg, box.length.x());
-    if (box.le_offset < 0.0)
-      box.le_offset += box.length.x();
-    if (box.le_offset >= box.length.x()) // -tiny + L_x rounds to L_x (Box::set_strain)
-      box.le_offset = 0.0;
+    box.set_offset(box.le_offset + lz_mid * dg);
     box.length.z() *= lambda;
   } else {
     system_.box.set_strain(strain());
@@ -838,10 +830,8 @@ void Simulation::allow_simd(bool on) {
 #if ENDURING_DEM_X86
   avx2_ = on && cpu_has_avx2();
   avx512_ = on && cpu_has_avx512();
-  avx2_particles_ = on && __builtin_cpu_supports("avx2");
-#else
-  (void)on;
 #endif
+  allow_simd_particle_pass(on);
 }
 
 void Simulation::allow_simd_particle_pass(bool on) {

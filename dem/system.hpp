@@ -59,8 +59,10 @@ struct Box {
   }
 
   /// Sets the offset for an accumulated strain: L_z strain modulo L_x.
-  void set_strain(double strain) {
-    le_offset = std::fmod(length.z() * strain, length.x());
+  void set_strain(double strain) { set_offset(length.z() * strain); }
+  /// Sets the offset to `shift` modulo L_x, in [0, L_x).
+  void set_offset(double shift) {
+    le_offset = std::fmod(shift, length.x());
     if (le_offset < 0.0)
       le_offset += length.x();
     if (le_offset >= length.x()) // -tiny + L_x rounds to L_x: the same image as 0

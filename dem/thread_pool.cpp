@@ -45,10 +45,6 @@ template <class Ready> bool spin_until(Ready ready) {
   }
 }
 
-} // namespace
-
-namespace {
-
 void bind_to(int cpu) {
   cpu_set_t one;
   CPU_ZERO(&one);

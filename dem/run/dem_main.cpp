@@ -20,7 +20,6 @@
 #include <memory>
 #include <mpi.h>
 #include <optional>
-#include <sstream>
 #include <string>
 #include <unistd.h>
 #include <vector>
@@ -63,12 +62,6 @@ System prepare(const PreparationSpec& p) {
   return s;
 }
 
-std::string num(double v) {
-  std::ostringstream o;
-  o << v;
-  return o.str();
-}
-
 /// Preparation = state: the time step was checked against the stiffest pair of the radius keys;
 /// refuses a state with smaller or lighter spheres than those keys give (its stiffest pair
 /// could be stiffer).
@@ -80,15 +73,15 @@ void check_state_sizes(const System& s, const PreparationSpec& p) {
   const double tol = 1.0 - 1e-12;
   for (std::size_t i = 0; i < s.size(); ++i) {
     if (s.radius[i] < tol * r_min)
-      throw InputError("Particles/Radius", num(p.radius),
-                       "the state has a sphere of radius " + num(s.radius[i]) +
-                           ", below the smallest radius " + num(r_min) +
+      throw InputError("Particles/Radius", parameter_text(p.radius),
+                       "the state has a sphere of radius " + parameter_text(s.radius[i]) +
+                           ", below the smallest radius " + parameter_text(r_min) +
                            " of Radius, Radius distribution and Radius spread, which set the "
                            "time step rule: give the sizes the state was made with");
     if (s.mass[i] < tol * m_min)
-      throw InputError("Particles/Density", num(p.density),
-                       "the state has a sphere of mass " + num(s.mass[i]) +
-                           ", below the smallest mass " + num(m_min) +
+      throw InputError("Particles/Density", parameter_text(p.density),
+                       "the state has a sphere of mass " + parameter_text(s.mass[i]) +
+                           ", below the smallest mass " + parameter_text(m_min) +
                            " of the radius keys and Density, which set the time step rule: give "
                            "the sizes and density the state was made with");
   }

@@ -183,13 +183,11 @@ RadiusDistribution radius_distribution(const PreparationSpec& p) {
   return d;
 }
 
-namespace {
-std::string str(double v) {
+std::string parameter_text(double v) {
   std::ostringstream o;
   o << v;
   return o.str();
 }
-} // namespace
 
 RunSpec read_run_parameters(const params::Registry& r) {
   RunSpec s;
@@ -202,11 +200,11 @@ RunSpec read_run_parameters(const params::Registry& r) {
                                              "Particles/Radius distribution");
   p.spread = r.get_double("Particles/Radius spread");
   if (p.distribution == RadiusDistribution::Kind::mono && p.spread != 0.0)
-    throw InputError("Particles/Radius spread", str(p.spread),
+    throw InputError("Particles/Radius spread", parameter_text(p.spread),
                      "0 with Radius distribution = mono (a spread needs uniform or lognormal)");
   if (p.distribution == RadiusDistribution::Kind::lognormal &&
       p.spread > RadiusDistribution::max_lognormal_spread)
-    throw InputError("Particles/Radius spread", str(p.spread),
+    throw InputError("Particles/Radius spread", parameter_text(p.spread),
                      "in [0, 0.5] for Radius distribution = lognormal (sigma of ln r)");
   if (p.method == "fcc" && !radius_distribution(p).monodisperse())
     throw InputError("Particles/Radius distribution", r.get("Particles/Radius distribution"),
@@ -234,7 +232,7 @@ RunSpec read_run_parameters(const params::Registry& r) {
       throw InputError("Particles/Number", std::to_string(p.particles),
                        "an FCC preparation needs 4 k^3 spheres (e.g. 256, 500, 864, 2048, 4000)");
   } else if (p.volume_fraction > 0.62) {
-    throw InputError("Particles/Volume fraction", str(p.volume_fraction),
+    throw InputError("Particles/Volume fraction", parameter_text(p.volume_fraction),
                      radius_distribution(p).monodisperse()
                          ? "random placement reaches at most 0.62 (below random close packing); "
                            "use fcc"
@@ -256,7 +254,7 @@ RunSpec read_run_parameters(const params::Registry& r) {
   s.config.barostat.target_szz = r.get_double("Barostat/Target normal stress");
   s.config.barostat.relaxation_time = r.get_double("Barostat/Relaxation time");
   if (s.config.barostat.enabled && !(s.config.barostat.target_szz < 0.0))
-    throw InputError("Barostat/Target normal stress", str(s.config.barostat.target_szz),
+    throw InputError("Barostat/Target normal stress", parameter_text(s.config.barostat.target_szz),
                      "a negative number (compressive sigma_zz, tension-positive convention)");
 
   s.config.shear = params::read_schedule(r);
@@ -280,9 +278,9 @@ RunSpec read_run_parameters(const params::Registry& r) {
       throw InputError("Numerics/Time step", "0",
                        "cannot choose a default: the contact is overdamped (set Time step)");
   } else if (t_c > 0.0 && dt > t_c / 10.0) {
-    throw InputError("Numerics/Time step", str(dt),
-                     "must be <= t_c/10 = " + str(t_c / 10.0) + " (stiffest collision time " +
-                         str(t_c) + ")");
+    throw InputError("Numerics/Time step", parameter_text(dt),
+                     "must be <= t_c/10 = " + parameter_text(t_c / 10.0) +
+                         " (stiffest collision time " + parameter_text(t_c) + ")");
   }
   s.config.dt = dt;
   s.config.seed = p.seed + 2; // the kicks of perturb segments (Sec. IV)
@@ -295,14 +293,15 @@ RunSpec read_run_parameters(const params::Registry& r) {
     throw InputError("Output/File", "", "a file name");
   o.sample_interval = r.get_double("Output/Sample interval");
   if (o.sample_interval < dt)
-    throw InputError("Output/Sample interval", str(o.sample_interval),
-                     "must be at least the time step " + str(dt));
+    throw InputError("Output/Sample interval", parameter_text(o.sample_interval),
+                     "must be at least the time step " + parameter_text(dt));
   o.snapshot_times = parse_number_list(r.get("Output/Snapshot times"), "Output/Snapshot times",
                                        "comma-separated times");
   for (double t : o.snapshot_times)
     if (t > s.config.shear.end_time())
-      throw InputError("Output/Snapshot times", str(t),
-                       "times within the schedule [0, " + str(s.config.shear.end_time()) + "]");
+      throw InputError("Output/Snapshot times", parameter_text(t),
+                       "times within the schedule [0, " +
+                           parameter_text(s.config.shear.end_time()) + "]");
   std::sort(o.snapshot_times.begin(), o.snapshot_times.end());
   o.vtu = r.get_bool("Output/VTU");
   o.checkpoint_seconds = r.get_double("Output/Checkpoint interval");
@@ -311,8 +310,9 @@ RunSpec read_run_parameters(const params::Registry& r) {
       parse_number_list(r.get("Output/State times"), "Output/State times", "comma-separated times");
   for (double t : o.state_times)
     if (t > s.config.shear.end_time())
-      throw InputError("Output/State times", str(t),
-                       "times within the schedule [0, " + str(s.config.shear.end_time()) + "]");
+      throw InputError("Output/State times", parameter_text(t),
+                       "times within the schedule [0, " +
+                           parameter_text(s.config.shear.end_time()) + "]");
   std::sort(o.state_times.begin(), o.state_times.end());
   s.statistics = r.get_bool("Age statistics/Enabled");
   stats::AgeStatisticsSettings& st = s.statistics_settings;
@@ -321,8 +321,9 @@ RunSpec read_run_parameters(const params::Registry& r) {
   if (st.window_end == 0.0)
     st.window_end = s.config.shear.end_time();
   if (s.statistics && st.window_end > s.config.shear.end_time())
-    throw InputError("Age statistics/Window end", str(st.window_end),
-                     "at most the end of the schedule, " + str(s.config.shear.end_time()));
+    throw InputError("Age statistics/Window end", parameter_text(st.window_end),
+                     "at most the end of the schedule, " +
+                         parameter_text(s.config.shear.end_time()));
   st.interval = r.get_double("Age statistics/Sampling interval");
   st.blocks = int(r.get_integer("Age statistics/Blocks"));
   st.tail_start = r.get_double("Age statistics/Tail start");

@@ -73,6 +73,8 @@ double stiffest_collision_time(const ContactConfig& c, const RadiusDistribution&
                                double max_overlap);
 /// The mass of a sphere of radius R (density 0: the paper's units, m = R^3).
 double sphere_mass(const PreparationSpec& p);
+/// A number as the front end's error messages print it (the stream's default format).
+std::string parameter_text(double v);
 /// The size distribution of the preparation (R, kind, spread).
 RadiusDistribution radius_distribution(const PreparationSpec& p);
 /// The seed of the radii: the run's seed + 3 (placement uses seed, the velocities seed + 1, the

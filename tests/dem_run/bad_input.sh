@@ -36,6 +36,22 @@ check barostat-enabled "'Barostat/Enabled' = 'maybe'" $'subsection Barostat\nset
 check barostat-tensile "'Barostat/Target normal stress' = '5'" $'subsection Barostat\nset Target normal stress = 5\nend'
 check barostat-zero "'Barostat/Target normal stress' = '0'" $'subsection Barostat\nset Enabled = true\nset Target normal stress = 0\nend'
 check barostat-tau "'Barostat/Relaxation time' = '0'" $'subsection Barostat\nset Relaxation time = 0\nend'
+# Size keys (dem/README.md): fcc with a distribution, unknown kind, spreads out of range, a
+# spread with mono, a fraction random placement cannot reach.
+check fcc-polydisperse "'Particles/Radius distribution' = 'uniform'" \
+  $'subsection Particles\nset Number = 256\nset Radius distribution = uniform\nset Radius spread = 0.2\nend'
+check unknown-distribution "'Particles/Radius distribution' = 'gamma'" \
+  $'subsection Particles\nset Preparation = random\nset Radius distribution = gamma\nend'
+check spread-range "'Particles/Radius spread' = '0.95'" \
+  $'subsection Particles\nset Preparation = random\nset Radius distribution = uniform\nset Radius spread = 0.95\nend'
+check spread-negative "'Particles/Radius spread' = '-0.1'" \
+  $'subsection Particles\nset Preparation = random\nset Radius distribution = uniform\nset Radius spread = -0.1\nend'
+check lognormal-spread "'Particles/Radius spread' = '0.6'" \
+  $'subsection Particles\nset Preparation = random\nset Radius distribution = lognormal\nset Radius spread = 0.6\nend'
+check mono-spread "'Particles/Radius spread' = '0.1'" \
+  $'subsection Particles\nset Preparation = random\nset Radius spread = 0.1\nend'
+check poly-fraction "'Particles/Volume fraction' = '0.65'" \
+  $'subsection Particles\nset Preparation = random\nset Radius distribution = lognormal\nset Radius spread = 0.2\nset Volume fraction = 0.65\nend'
 # Checkpoint and state keys.
 check checkpoint-interval "'Output/Checkpoint interval' = '-1'" $'subsection Output\nset Checkpoint interval = -1\nend'
 check state-times "'Output/State times' = '-1'" $'subsection Output\nset State times = -1\nend'

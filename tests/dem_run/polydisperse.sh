@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Polydisperse input to `enduring dem` (Particles/Radius distribution, Radius spread):
-# 1. bad size input stops with one line naming key and value, exit 2, nothing written;
+# 1. bad size input: in bad_input.sh, with the other keys;
 # 2. a random polydisperse packing runs: the snapshot's radii lie in the distribution's range,
 #    masses are r^3 (constant density, m = 1 at R = 1), moments of inertia are not written but
 #    the volume fraction of the actual spheres is theta_p;
@@ -16,37 +16,6 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cd "$work"
 fail=0
-echo "finished run" > out.h5
-before=$(md5sum out.h5)
-check() { # name, expected text, prm body
-  printf '%s\n' "$3" > bad.prm
-  "$enduring" dem bad.prm -o out.h5 > stdout.txt 2> stderr.txt
-  rc=$?
-  lines=$(wc -l < stderr.txt)
-  if [[ $rc -ne 2 ]] || [[ $lines -ne 1 ]] || ! grep -q -- "$2" stderr.txt; then
-    echo "FAIL $1: rc=$rc lines=$lines: $(cat stderr.txt)"
-    fail=1
-  else
-    echo "ok   $1: $(cat stderr.txt)"
-  fi
-  [[ $(md5sum out.h5) == "$before" ]] || { echo "FAIL $1: out.h5 was changed"; fail=1; }
-  [[ ! -e out.h5.part ]] || { echo "FAIL $1: out.h5.part was written"; fail=1; }
-}
-check fcc-polydisperse "'Particles/Radius distribution' = 'uniform'" \
-  $'subsection Particles\nset Number = 256\nset Radius distribution = uniform\nset Radius spread = 0.2\nend'
-check unknown-distribution "'Particles/Radius distribution' = 'gamma'" \
-  $'subsection Particles\nset Preparation = random\nset Radius distribution = gamma\nend'
-check spread-range "'Particles/Radius spread' = '0.95'" \
-  $'subsection Particles\nset Preparation = random\nset Radius distribution = uniform\nset Radius spread = 0.95\nend'
-check spread-negative "'Particles/Radius spread' = '-0.1'" \
-  $'subsection Particles\nset Preparation = random\nset Radius distribution = uniform\nset Radius spread = -0.1\nend'
-check lognormal-spread "'Particles/Radius spread' = '0.6'" \
-  $'subsection Particles\nset Preparation = random\nset Radius distribution = lognormal\nset Radius spread = 0.6\nend'
-check mono-spread "'Particles/Radius spread' = '0.1'" \
-  $'subsection Particles\nset Preparation = random\nset Radius spread = 0.1\nend'
-check poly-fraction "'Particles/Volume fraction' = '0.65'" \
-  $'subsection Particles\nset Preparation = random\nset Radius distribution = lognormal\nset Radius spread = 0.2\nset Volume fraction = 0.65\nend'
-
 # 2. A polydisperse run that also writes a state for 4.
 cat > poly.prm <<'PRM'
 subsection Particles
