@@ -48,12 +48,20 @@ std::vector<double> relaxation_rates(Tier tier) {
                              : std::vector<double>{0.0125, 0.025, 0.05, 0.1, 0.2};
 }
 
-SharedRun relaxation_rate_run(const CaseContext& ctx, double rate, double* window_start,
+std::vector<int> relaxation_seeds(Tier tier) {
+  return tier == Tier::quick ? std::vector<int>{6} : std::vector<int>{6, 7};
+}
+
+SharedRun relaxation_rate_run(const CaseContext& ctx, double rate, int seed, double* window_start,
                               double* window_end) {
   const bool quick = ctx.tier == Tier::quick;
   const double transient = quick ? 0.5 : 1.0, window = quick ? 1.0 : 4.0;
+  // The first seed's run keeps the name (and the input text) it had before there were several.
+  const int first_seed = relaxation_seeds(ctx.tier).front();
   std::ostringstream name;
   name << "rate_" << rate;
+  if (seed != first_seed)
+    name << "_seed" << seed;
   const double melt = 5.0, start = melt + transient / rate, end = start + window / rate;
   std::ostringstream prm;
   prm << read_all(ctx.case_dir.parent_path() / "06_relaxation_time" /
@@ -68,6 +76,8 @@ SharedRun relaxation_rate_run(const CaseContext& ctx, double rate, double* windo
   prm << "end\nsubsection Age statistics\n  set Window start = " << start
       << "\n  set Tail start = " << 0.2 / rate << "\n  set Sampling interval = " << 0.001 / rate
       << "\nend\n";
+  if (seed != first_seed)
+    prm << "subsection Particles\n  set Seed = " << seed << "\nend\n";
   const auto file = ctx.work_dir / (name.str() + ".prm");
   std::ofstream(file) << prm.str();
   if (window_start)

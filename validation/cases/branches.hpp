@@ -17,11 +17,15 @@ namespace enduring::validation {
 // ---- case 06 -------------------------------------------------------------------------------
 /// The shear rates of case 06 in a tier.
 std::vector<double> relaxation_rates(Tier tier);
-/// Case 06's steady run at `rate` (input: validation/cases/06_relaxation_time/TIER.prm plus the
-/// schedule and statistics window the rate needs). `window_start` and `window_end` receive the
-/// statistics window (time).
-SharedRun relaxation_rate_run(const CaseContext& ctx, double rate, double* window_start = nullptr,
-                              double* window_end = nullptr);
+/// The seeds of case 06's runs in a tier: one run per rate and seed. The quick tier has one
+/// seed (the TIER.prm's); the paper tier two, because one run's stress level scatters 3-4 times
+/// more than its time-block errors say (docs/validation.md, "A second seed").
+std::vector<int> relaxation_seeds(Tier tier);
+/// Case 06's steady run at `rate` and `seed` (input: validation/cases/06_relaxation_time/TIER.prm
+/// plus the seed, schedule and statistics window the rate needs). `window_start` and
+/// `window_end` receive the statistics window (time).
+SharedRun relaxation_rate_run(const CaseContext& ctx, double rate, int seed,
+                              double* window_start = nullptr, double* window_end = nullptr);
 
 // Every branched run below has one MPI rank per branch of the pre-shear (pre.size(): every
 // replica at every state time, preshear.hpp); replica file b of the run is branch b. Callers

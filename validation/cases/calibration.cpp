@@ -11,10 +11,12 @@ namespace enduring::validation {
 std::string calibrated_law(const CaseContext& ctx, const std::vector<std::string>& extra) {
   // The DEM inputs two at a time (the machine's two cores), as case 06 runs them.
   auto steady = std::async(std::launch::async, [&] { return steady_ensemble(ctx, true, false); });
-  const std::vector<double> rates = relaxation_rates(ctx.tier);
-  std::vector<std::string> files(rates.size());
-  for (std::size_t i = 0; i < rates.size(); ++i)
-    files[i] = relaxation_rate_run(ctx, rates[i]).file;
+  // Every run of case 06: each rate and seed (the paper tier's second seed gives the fit the
+  // run-to-run scatter of the levels as data, not only the time-block errors).
+  std::vector<std::string> files;
+  for (int seed : relaxation_seeds(ctx.tier))
+    for (double rate : relaxation_rates(ctx.tier))
+      files.push_back(relaxation_rate_run(ctx, rate, seed).file);
   std::vector<std::string> args = {"fit", steady.get().linear};
   args.insert(args.end(), files.begin(), files.end());
   // The transient datum (docs/theory.md 10.6): case 08's oscillations from the shared pre-shear

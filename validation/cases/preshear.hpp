@@ -35,7 +35,7 @@ struct Preshear {
   std::vector<std::string> states; ///< the branches' state files, in branch order
   double duration = 0.0;           ///< time sheared by each replica (its last state time)
   double rate = 0.0;               ///< its shear rate
-  int replicas = 2;
+  int replicas = 2;                ///< independent trajectories (MPI ranks): 2 quick, 4 paper
   int size() const { return int(branches.size()); } ///< the number of branches
 };
 

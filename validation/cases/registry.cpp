@@ -12,11 +12,11 @@ namespace enduring::validation {
 // of an 864-sphere box (0.93 with age statistics), and for 1372 spheres, timed on 4-time-unit
 // pieces from a sheared state, 1.35 (linear), 1.47 (linear, statistics) and 0.84 (Hertz,
 // statistics) CPU s per time unit (the pieces ran on a loaded machine at 2.0 / 2.2 / 1.2, scaled by
-// the 1.5x that the same load costs the 864-sphere runs). Paper tier: pre-shear 2 x 375 time units
-// on 2 ranks (case 07 runs it), case 02's ensembles 2 x 170 per model, case 06's slowest rate
-// (405 time units) on one lane against the other four on the other, case 10's 16 branches of
-// 50, case 12's LAMMPS run at the quick tier's measured 8.8e6 particle-steps per second (3.4e8 in
-// 39 s). Case 11 (the FEM) is not measured in the paper tier.
+// the 1.5x that the same load costs the 864-sphere runs). Paper tier (before 2026-12-24): pre-shear
+// 2 x 375 time units on 2 ranks (case 07 runs it), case 02's ensembles 2 x 170 per model, case 06's
+// slowest rate (405 time units) on one lane against the other four on the other, case 10's 16
+// branches of 50, case 12's LAMMPS run at the quick tier's measured 8.8e6 particle-steps per second
+// (3.4e8 in 39 s). Case 11 (the FEM) is not measured in the paper tier.
 const std::vector<CaseSpec>& registry() {
   static const std::vector<CaseSpec> list = {
       {"01_binary_collision", "binary collision time and restitution, linear and Hertz",
