@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <sstream>
 
@@ -98,6 +99,90 @@ inline void add_rotated(std::array<double, 6>& acc, const Mat3& R, const Vec6& x
     acc[std::size_t(m)] += scale * T.row(mandel::row[m]).dot(R.row(mandel::col[m]));
 }
 
+// The density of a cohort's contacts over its age span [lo, hi], reconstructed for cutting it
+// at bin edges (docs/theory.md 3.7): a truncated exponential f(u) ~ e^{-x u} in u = (a - lo)/w,
+// w = hi - lo, whose mean is the cohort's mean age. It is exact for the steady stream through a
+// bin whose rates do not depend on age (the contacts that entered earlier have decayed longer),
+// and uniform (x = 0) for a cohort whose mean is its midpoint.
+//
+// exp_mean(x) = int u e^{-xu} / int e^{-xu} over [0, 1] = 1/x - 1/(e^x - 1); exp_mean(-x) =
+// 1 - exp_mean(x).
+double exp_mean(double x) {
+  if (std::abs(x) < 1e-3)
+    return 0.5 - x / 12.0 + x * x * x / 720.0;
+  if (x < 0.0)
+    return 1.0 - exp_mean(-x);
+  const double e = std::exp(-x);
+  return 1.0 / x - e / (1.0 - e);
+}
+
+// d exp_mean / dx = 1/(4 sinh^2(x/2)) - 1/x^2.
+double exp_mean_derivative(double x) {
+  if (std::abs(x) < 1e-3)
+    return -1.0 / 12.0 + x * x / 240.0;
+  const double sh = std::sinh(0.5 * x);
+  return 0.25 / (sh * sh) - 1.0 / (x * x);
+}
+
+// The x whose exp_mean is mu in (0, 1): Newton's method from 1/mu - 1/(1 - mu) (exact in both
+// tails, slope -8 against -12 at mu = 1/2), safeguarded by bisection on the bracket. mu is
+// clamped to [1e-12, 1 - 1e-12] (x up to ~1e12: all the contacts at one end).
+double exp_shape(double mu) {
+  mu = std::min(std::max(mu, 1e-12), 1.0 - 1e-12);
+  if (std::abs(mu - 0.5) < 1e-15)
+    return 0.0;
+  double lo = mu < 0.5 ? 0.0 : -2.0 / (1.0 - mu) - 1.0, hi = mu < 0.5 ? 2.0 / mu + 1.0 : 0.0;
+  double x = 1.0 / mu - 1.0 / (1.0 - mu);
+  for (int i = 0; i < 60; ++i) {
+    const double f = exp_mean(x) - mu; // decreasing in x
+    if (std::abs(f) <= 1e-14 * std::min(mu, 1.0 - mu))
+      break;
+    (f > 0.0 ? lo : hi) = x;
+    double next = x - f / exp_mean_derivative(x);
+    if (!(next > lo && next < hi))
+      next = 0.5 * (lo + hi);
+    x = next;
+  }
+  return x;
+}
+
+// ln zeta(y), zeta(y) = (1 - e^{-y})/y = int_0^1 e^{-y u} du; d ln zeta / dy = -exp_mean(y).
+double log_zeta(double y) {
+  if (std::abs(y) < 1e-6)
+    return -0.5 * y + y * y / 24.0;
+  if (y > 0.0)
+    return std::log(-std::expm1(-y)) - std::log(y);
+  return -y + std::log1p(-std::exp(y)) - std::log(-y);
+}
+
+// The rotation nearest (w1 R1 + w2 R2)/(w1 + w2) (its polar factor, by Newton's iteration X <-
+// (X + X^-T)/2, quadratic from the near-orthogonal start: the frames of neighbouring cohorts
+// differ by small angles). Objective: Q R1, Q R2 give Q times the result. Weights 0, equal
+// frames or frames too far apart for a mean (det below 1/2) give the heavier one's frame.
+Mat3 mean_frame(const Mat3& R1, double w1, const Mat3& R2, double w2) {
+  if (!(w1 > 0.0 && w2 > 0.0) || R1 == R2)
+    return w2 > w1 ? R2 : R1;
+  Mat3 X = (w1 * R1 + w2 * R2) / (w1 + w2);
+  if (!(X.determinant() > 0.5))
+    return w2 > w1 ? R2 : R1;
+  for (int i = 0; i < 8; ++i) {
+    const Mat3 next = 0.5 * (X + X.inverse().transpose());
+    const double change = (next - X).cwiseAbs().maxCoeff();
+    X = next;
+    if (change <= 1e-15)
+      break;
+  }
+  return X;
+}
+
+// The fraction of an e^{-x u} density on [0, 1] that lies in [u0, u1].
+double exp_fraction(double x, double u0, double u1) {
+  if (x < 0.0) // reflect: u -> 1 - u
+    return exp_fraction(-x, 1.0 - u1, 1.0 - u0);
+  if (x < 1e-9)
+    return u1 - u0;
+  return std::exp(-x * u0) * std::expm1(-x * (u1 - u0)) / std::expm1(-x);
+}
 } // namespace
 
 std::string to_string(ObjectiveRate r) {
@@ -486,7 +571,7 @@ Law::Law(Parameters p) : p_(std::move(p)) {
 
 State Law::initial_state() const {
   State s;
-  s.cohorts.reserve(p_.max_cohorts + 1);
+  s.cohorts.reserve(p_.max_cohorts + 1 + p_.bins()); // + the parts of cut_at_edges
   return s;
 }
 
@@ -686,6 +771,7 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     if (dn_dgd != 0.0)
       *tangent += (dn_dgd * M * local) * dgd_dD.transpose();
   };
+  cut_at_edges(s, dt, gd, perturbed);
   for (Cohort& c : s.cohorts) {
     const std::size_t k = bin_of(c.age);
     const bool inside = c.age + dt <= upper_[k];
@@ -732,6 +818,9 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     const Mat3 S0 = c.S;
     const double n0 = c.n;
     c.S = f->decay * S0 + (n0 * dt * f->psi) * mandel::mat(load);
+    // Every contact decays alike and is loaded in proportion to its population, which has no
+    // first moment about the mean age: the stress moment only decays.
+    c.T *= f->decay;
     c.n *= f->survive;
     const Mat3 R0 = c.R;
     c.R = QQ * R0;
@@ -852,6 +941,149 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
   merge(s, perturbed);
 }
 
+std::size_t Law::cut_points(const Cohort& c, double dt, bool perturbed, double* cuts) const {
+  // Narrow cohorts (the newborn, the crossing parts) are stepped as one: their contacts are
+  // within dt of the mean, whose crossing the step integrates exactly (mean_stiffness,
+  // integrate_rates). The same relative tie as merge() keeps a cut off an end.
+  constexpr double tie = 1e-9;
+  const double lo = c.age_lo, hi = c.age_hi, tol = tie * std::max(hi, dt);
+  if (!(hi - lo > dt + tol))
+    return 0;
+  // Only where the rates do not depend on age, where merge() makes cohorts wide: under the slow
+  // rates of Eqs. 24-25 the long cohorts are not merged, so there none is cut either.
+  const std::size_t first = bin_of(lo * (1.0 + tie));
+  if (!rates_age_independent(first, perturbed))
+    return 0;
+  std::size_t n = 0;
+  double found[2 * max_bins];
+  for (std::size_t k = first; k + 1 < p_.bins() && upper_[k] < hi + dt; ++k)
+    for (const double x : {upper_[k] - dt, upper_[k]})
+      if (x - lo > tol && hi - x > tol)
+        found[n++] = x;
+  // Ascending (with dt above a bin's width, e_{k+1} - dt can fall below e_k), without repeats.
+  std::sort(found, found + n);
+  std::size_t m = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    if (m == 0 || found[i] - found[m - 1] > tol)
+      found[m++] = found[i];
+  // At most max_cuts, the youngest (only a state made with another dt, or by add_cohort, can
+  // need more; its oldest part then stays wide until a later step cuts it).
+  m = std::min(m, max_cuts);
+  for (std::size_t i = 0; i < m; ++i) // oldest first
+    cuts[i] = found[m - 1 - i];
+  return m;
+}
+
+void Law::cut_at_edges(State& s, double dt, double gd, bool perturbed) const {
+  auto& c = s.cohorts;
+  std::size_t extra = 0;
+  double cuts[max_cuts];
+  for (const Cohort& x : c)
+    extra += cut_points(x, dt, perturbed, cuts);
+  if (extra == 0)
+    return;
+  // In place from the youngest: cohort i's parts land at i + (the parts added before it) >= i,
+  // so no cohort is overwritten before it is cut. Reserved once per state (no allocation in
+  // steady use).
+  const std::size_t old_size = c.size();
+  if (c.capacity() < old_size + extra)
+    c.reserve(old_size + extra + p_.bins());
+  c.resize(old_size + extra);
+  std::size_t out = old_size + extra;
+  for (std::size_t i = old_size; i-- > 0;) {
+    const Cohort x = c[i];
+    const std::size_t m = cut_points(x, dt, perturbed, cuts);
+    if (m == 0) {
+      c[--out] = x;
+      continue;
+    }
+    const double w = x.age_hi - x.age_lo;
+    const double shape = exp_shape((x.age - x.age_lo) / w);
+    // The stress per contact along the cohort: s(a) = A + B h(a), h(a) = (1 - e^{-kappa (a -
+    // age)})/kappa, kappa = r_S - r_g of its bin at this step's rate. In a steady stream through
+    // the bin every contact's s relaxes at kappa towards the same local equilibrium from the
+    // same value at the bin's lower edge, so this form is exact there (and linear in age as
+    // kappa -> 0). A and B from the cohort's S (mean) and T (first moment): S/n = A + B E[h],
+    // T/n = B E[(a - age) h], E over the reconstructed density. For each part the same s(a)
+    // gives S_j = n_j (A + B E_j[h]) and T_j about the part's mean, so the parts sum to S and T.
+    // Expectations through M_j(kappa) = E_j[e^{-kappa (a - age_j)}], ln M_j = kappa (age_j -
+    // lo_j) + ln zeta((x_j + kappa w_j)) - ln zeta(x_j), d ln M_j / d kappa = (age_j - lo_j) -
+    // w_j exp_mean(x_j + kappa w_j). Where |kappa w| > 30 the profile is flat but for a layer
+    // at the young end: B = 0 (each part its share of S, no moment). As kappa -> 0 the profile
+    // is linear, B = T / (n Var(a)), Var(a) = -w^2 exp_mean'(x). (kappa leaves out the strain
+    // unloading of 3.3d, which varies along the cohort.)
+    const std::size_t k = bin_of(x.age_lo * (1.0 + 1e-9));
+    const double kappa = k < p_.short_bins()
+                             ? p_.stress_rate_at(k, gd) - p_.population_rate_at(k, gd)
+                             : gd / p_.c_S_value() - gd / p_.c_s;
+    const bool flat = !(std::abs(kappa * w) <= 30.0);
+    // E[e^{-kappa (a - m)}] over [lo, lo + wj] with shape xj and mean m_j, and its derivative
+    // in kappa, as (value, d value / d kappa) about the parent's mean age `ref`.
+    auto moments = [&](double lo, double wj, double xj, double mj, double ref) {
+      const double kw = kappa * wj;
+      const double lnM = kappa * (mj - lo) + log_zeta(xj + kw) - log_zeta(xj);
+      const double M = std::exp(lnM - kappa * (mj - ref));
+      const double dlnM = (mj - lo) - wj * exp_mean(xj + kw);
+      return std::array<double, 2>{M, M * dlnM}; // E[e^{-kappa (a - ref)}], E relative to m_j
+    };
+    Mat3 A = x.n > 0.0 ? Mat3(x.S / x.n) : Mat3::Zero(), B = Mat3::Zero();
+    const bool linear = std::abs(kappa * w) < 1e-6;
+    if (!flat && x.n > 0.0) {
+      const double var = -w * w * exp_mean_derivative(shape);
+      double Eh = 0.0, Eah = var;
+      if (!linear) {
+        const auto m = moments(x.age_lo, w, shape, x.age, x.age);
+        Eh = (1.0 - m[0]) / kappa;
+        Eah = m[1] / kappa;
+      }
+      if (Eah > 0.0) {
+        B = x.T / (x.n * Eah);
+        A = x.S / x.n - Eh * B;
+      }
+    }
+    // Strain along the cohort's ages: linear from its youngest to its oldest contact, shifted
+    // so that the parts' n-weighted mean is the cohort's.
+    const double ds_da = (x.strain_hi - x.strain_lo) / w;
+    auto strain_at = [&](double a) { return x.strain_lo + ds_da * (a - x.age_lo); };
+    double shift = 0.0, n_sum = 0.0;
+    Cohort parts[max_cuts + 1];
+    double upper = x.age_hi;
+    for (std::size_t j = 0; j <= m; ++j) { // oldest part first
+      const double lower = j < m ? cuts[j] : x.age_lo;
+      const double u0 = (lower - x.age_lo) / w, u1 = (upper - x.age_lo) / w;
+      Cohort& q = parts[j];
+      q = x;
+      const double f = exp_fraction(shape, u0, u1);
+      const double xj = shape * (u1 - u0), wj = upper - lower;
+      q.n = f * x.n;
+      q.age_lo = lower;
+      q.age_hi = upper;
+      q.age = lower + wj * exp_mean(xj);
+      if (flat || linear) {
+        q.S = q.n * (A + (q.age - x.age) * B);
+        q.T = flat ? Mat3::Zero() : Mat3((-q.n * wj * wj * exp_mean_derivative(xj)) * B);
+      } else {
+        // E_j[h] = (1 - E_j[e^{-kappa (a - age)}])/kappa; E_j[(a - age_j) h] = e^{-kappa (age_j -
+        // age)} M_j'(kappa)/kappa.
+        const auto m = moments(lower, wj, xj, q.age, x.age);
+        q.S = q.n * (A + ((1.0 - m[0]) / kappa) * B);
+        q.T = (q.n * m[1] / kappa) * B;
+      }
+      q.strain_lo = strain_at(lower);
+      q.strain_hi = strain_at(upper);
+      q.strain = strain_at(q.age);
+      shift += q.n * q.strain;
+      n_sum += q.n;
+      upper = lower;
+    }
+    shift = n_sum > 0.0 ? x.strain - shift / n_sum : 0.0;
+    for (std::size_t j = m + 1; j-- > 0;) {
+      parts[j].strain += shift;
+      c[--out] = parts[j];
+    }
+  }
+}
+
 Mat6 Law::tangent(const State& s, const Mat3& L, double dt, bool perturbed) const {
   State trial = s;
   Mat6 t;
@@ -861,20 +1093,29 @@ Mat6 Law::tangent(const State& s, const Mat3& L, double dt, bool perturbed) cons
 
 void Law::merge(State& s, bool perturbed) const {
   auto combine = [](Cohort& into, const Cohort& other) {
-    const Mat3 total = into.spatial_stress() + other.spatial_stress();
+    const Mat3 S_into = into.spatial_stress(), S_other = other.spatial_stress();
+    const Mat3 total = S_into + S_other;
     const double n = into.n + other.n;
-    into.age =
+    const double age =
         n > 0.0 ? (into.n * into.age + other.n * other.age) / n : 0.5 * (into.age + other.age);
+    // The stress moments about the new mean age (parallel axes), spatial frame.
+    const Mat3 moment = into.R * into.T * into.R.transpose() + (into.age - age) * S_into +
+                        other.R * other.T * other.R.transpose() + (other.age - age) * S_other;
+    into.age = age;
     into.strain = n > 0.0 ? (into.n * into.strain + other.n * other.strain) / n
                           : 0.5 * (into.strain + other.strain);
     into.strain_lo = std::min(into.strain_lo, other.strain_lo);
     into.strain_hi = std::max(into.strain_hi, other.strain_hi);
-    if (other.n > into.n)
-      into.R = other.R; // the fabric orientation of the larger cohort
+    // The merged contacts are loaded in one frame: the rotation nearest the n-weighted mean of
+    // the two (docs/theory.md 3.7), so that each cohort's contacts are off their own frame by
+    // the other's share of the angle between them (taking the larger cohort's frame left the
+    // smaller one's wholly off: an error first order in the cohort's width).
+    into.R = mean_frame(into.R, into.n, other.R, other.n);
     into.n = n;
     into.age_lo = std::min(into.age_lo, other.age_lo);
     into.age_hi = std::max(into.age_hi, other.age_hi);
     into.S = into.R.transpose() * total * into.R;
+    into.T = into.R.transpose() * moment * into.R;
   };
   // Exact merges: adjacent cohorts wholly inside one bin whose rates do not depend on age,
   // born in the same slot of half the bin's width (by mean birth time), so that which cohorts

@@ -193,14 +193,18 @@ private:
 /// Contacts born in one age interval. Its stress is stored in the cohort's own frame R (which
 /// turns with the material): the spatial stress is R S R^T.
 struct Cohort {
-  double n = 0.0;            ///< contacts per volume
-  double age = 0.0;          ///< n-weighted mean age: where its rates are evaluated
-  double age_lo = 0.0;       ///< youngest contact
-  double age_hi = 0.0;       ///< oldest contact
-  double strain = 0.0;       ///< n-weighted mean strain int gamma_dot_eq dt since birth (3.3c)
-  double strain_lo = 0.0;    ///< least strained contact (the youngest under steady shear)
-  double strain_hi = 0.0;    ///< most strained contact
-  Mat3 S = Mat3::Zero();     ///< stress in the cohort frame
+  double n = 0.0;         ///< contacts per volume
+  double age = 0.0;       ///< n-weighted mean age: where its rates are evaluated
+  double age_lo = 0.0;    ///< youngest contact
+  double age_hi = 0.0;    ///< oldest contact
+  double strain = 0.0;    ///< n-weighted mean strain int gamma_dot_eq dt since birth (3.3c)
+  double strain_lo = 0.0; ///< least strained contact (the youngest under steady shear)
+  double strain_hi = 0.0; ///< most strained contact
+  Mat3 S = Mat3::Zero();  ///< stress in the cohort frame
+  /// The first moment of the stress over its contacts' ages about the mean age, sum_c (a_c -
+  /// age) S_c, cohort frame: how the stress per contact varies along the cohort, for cutting
+  /// it at bin edges (docs/theory.md 3.7). 0 for a cohort of one age.
+  Mat3 T = Mat3::Zero();
   Mat3 R = Mat3::Identity(); ///< cohort frame: columns = its flow, vorticity, gradient axes
   Mat3 spatial_stress() const { return R * S * R.transpose(); }
 };
@@ -281,6 +285,16 @@ private:
   double mean_pressure_rate(double a0, double a1, std::size_t first) const;
   double newborn_pressure_rate(double dt) const;
   void merge(State& s, bool perturbed) const;
+  /// Cuts every cohort wider than dt at the age edges it reaches in the next step, before the
+  /// step (docs/theory.md 3.7): the contacts that will cross an edge in it form their own part
+  /// (narrower than dt, stepped across the edge as one cohort), so that no wide cohort switches
+  /// its map and rates at once. Populations by the truncated-exponential reconstruction. Only in
+  /// bins whose rates do not depend on age (where merge() makes cohorts wide).
+  void cut_at_edges(State& s, double dt, double gamma_dot_eq, bool perturbed) const;
+  /// The ages (descending, inside (age_lo, age_hi)) where cut_at_edges cuts c; at most
+  /// max_cuts, their number returned.
+  static constexpr std::size_t max_cuts = 8;
+  std::size_t cut_points(const Cohort& c, double dt, bool perturbed, double* cuts) const;
 
   /// Bin of age a (inline: the hot loop's lookup). upper_[k] is bin k's upper edge.
   std::size_t bin_of(double a) const {

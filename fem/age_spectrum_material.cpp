@@ -31,10 +31,10 @@ struct AgeSpectrumState final : MaterialState {
   Mat3 stress() const override { return committed_stress; }
 
   // Layout: cohort count, then per cohort n, age, age_lo, age_hi, S (9), R (9), strain, strain_lo,
-  // strain_hi (3.3c); flow frame
+  // strain_hi (3.3c), T (9, the stress moment over age, 3.7); flow frame
   // (9), F (9), time, the last step's viscous stress (9, docs/theory.md 3.3a). Everything the
   // law reads and the stress it reports, bit for bit.
-  static constexpr std::size_t per_cohort = 25, fixed = 28;
+  static constexpr std::size_t per_cohort = 34, fixed = 28;
   void save(std::vector<double>& out) const override {
     const law::State& s = committed;
     out.push_back(static_cast<double>(s.cohorts.size()));
@@ -43,6 +43,7 @@ struct AgeSpectrumState final : MaterialState {
       out.insert(out.end(), c.S.data(), c.S.data() + 9);
       out.insert(out.end(), c.R.data(), c.R.data() + 9);
       out.insert(out.end(), {c.strain, c.strain_lo, c.strain_hi});
+      out.insert(out.end(), c.T.data(), c.T.data() + 9);
     }
     out.insert(out.end(), s.flow_frame.data(), s.flow_frame.data() + 9);
     out.insert(out.end(), s.F.data(), s.F.data() + 9);
@@ -67,6 +68,7 @@ struct AgeSpectrumState final : MaterialState {
       c.strain = in[22];
       c.strain_lo = in[23];
       c.strain_hi = in[24];
+      c.T = Eigen::Map<const Mat3>(in + 25);
       in += per_cohort;
     }
     s.flow_frame = Eigen::Map<const Mat3>(in);

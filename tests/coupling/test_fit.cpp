@@ -114,6 +114,10 @@ bool covers(double truth, double value, double error, double z = 1.959964) {
 
 namespace {
 
+// Per-bin populations of the stepped steady state against the exact ones: the cuts'
+// reconstruction is exact for a steady stream (measured <= 2e-4, the merging's slot phase).
+constexpr double POPTOL = 1e-3;
+
 /// law::Law of q stepped from empty in simple shear at gd (dt = 2.5e-4, t = 30), its bin totals
 /// averaged over the last 4 time units (two merge slots of the widest finite bins).
 AgeTotals stepped_steady_state(const Parameters& q, double gd) {
@@ -136,7 +140,8 @@ AgeTotals stepped_steady_state(const Parameters& q, double gd) {
 }
 
 /// law::Law of p stepped to steady state at gd against p's exact steady spectrum: the total
-/// within 6%, every bin with >= 2% of the total within 10%; and the exact state of `control`
+/// within 3%, every bin with >= 2% of the total within 10% and its population within POPTOL;
+/// and the exact state of `control`
 /// more than 20% away in total (the test can fail).
 void expect_stepped_steady_state(const Parameters& p, double gd, const Parameters& control,
                                  const char* what) {
@@ -146,14 +151,16 @@ void expect_stepped_steady_state(const Parameters& p, double gd, const Parameter
   for (std::size_t k = 0; k < p.bins(); ++k)
     if (s.S[k].norm() >= 0.02 * total.norm()) {
       const double rel = (bins.S[k] - s.S[k]).norm() / s.S[k].norm();
-      std::printf("%s, bin %zu: law::Law vs exact %.3g\n", what, k, rel);
+      const double rel_n = std::abs(bins.n[k] / s.n[k] - 1.0);
+      std::printf("%s, bin %zu: law::Law vs exact %.3g, population %.2g\n", what, k, rel, rel_n);
       EXPECT_LT(rel, 0.10) << what << ", bin " << k;
+      EXPECT_LT(rel_n, POPTOL) << what << ", bin " << k;
     }
   const double e = (bins.total_S() - total).norm() / total.norm();
   const double away = (steady_spectrum(control, gd).total() - total).norm() / total.norm();
   std::printf("%s at gd = %g: law::Law vs the exact steady state %.3g; the control %.3g away\n",
               what, gd, e, away);
-  EXPECT_LT(e, 0.06) << what;
+  EXPECT_LT(e, 0.03) << what;
   EXPECT_GT(away, 0.20) << what;
 }
 
@@ -164,15 +171,14 @@ TEST(Steady, CalibratedLawRunThroughLawReproducesTheFittedSpectrum) {
   // (law::Law, tension clamp on) from empty to steady state at gd = 2 (long-age time
   // c_s/gd = 0.75; t = 30 is 40 of them), bin totals averaged over the last 4 time units (two
   // merge slots of the widest finite bins).
-  // Against the exact steady state of the same parameters: the law merges the contacts born
-  // within half a bin width into one cohort that ages at the rates of its mean age and is
-  // counted in the bin of its mean age (docs/theory.md 3.7); with rate jumps of ~1/time across
-  // slots of 0.5-2 time units this moves contacts between neighbouring bins and changes their
-  // survival by a few percent, independently of dt (the same to 3 digits at dt = 1e-4 and
-  // 5e-4). Tolerances: the total stress within 3%, every bin carrying >= 2% of it within 15%
-  // (measured: 12.4% in bin 8, [2, 3), the first long bin: its contacts lose stress at
-  // gd/c_S = 2 but the merged cohorts straddling its lower edge age at the rates of their mean
-  // age; below 10% elsewhere).
+  // Against the exact steady state of the same parameters (docs/theory.md 3.7): the law cuts its
+  // cohorts at the bin edges (populations by the truncated-exponential reconstruction, which is
+  // exact for this steady stream: every bin's population within 1e-3, measured <= 2e-4) and
+  // loads merged contacts in their n-weighted mean frame. Tolerances: the total stress within
+  // 1% (measured 0.27%; 2.0% before the cuts and the mean frame), every bin carrying >= 2% of
+  // it within 10%, bin 8 ([2, 3), the first long bin) within 15%: its exact steady stress has
+  // a tensile xx (+6.7e-5) that the law's tension clamp forbids (measured 12.4%; 1.9% with the
+  // clamp off). Before the cuts the populations were off by 1-8% per bin.
   // Against the data it was fitted to: the total within 3% plus 1.96 of its standard error.
   const Parameters p = truth();
   std::mt19937_64 rng(7);
@@ -197,12 +203,15 @@ TEST(Steady, CalibratedLawRunThroughLawReproducesTheFittedSpectrum) {
   std::printf("calibrated law::Law at gd = 2: total stress %.3g relative to its exact steady "
               "state, %.3g relative to the fitted data (data error %.3g)\n",
               total_error, data_error, std::sqrt(var.sum()) / data.norm());
-  EXPECT_LT(total_error, 0.03);
-  EXPECT_LT(data_error, 0.03 + 1.96 * std::sqrt(var.sum()) / data.norm());
+  EXPECT_LT(total_error, 0.01);
+  EXPECT_LT(data_error, 0.01 + 1.96 * std::sqrt(var.sum()) / data.norm());
   for (std::size_t k = 0; k < q.bins(); ++k) {
     const double rel = (mean.S[k] - s.S[k]).norm() / s.S[k].norm();
     if (s.S[k].norm() >= 0.02 * total.norm()) {
+      const double rel_n = std::abs(mean.n[k] / s.n[k] - 1.0);
+      std::printf("calibrated, bin %zu: law::Law vs exact %.3g, population %.2g\n", k, rel, rel_n);
       EXPECT_LT(rel, k == 8 ? 0.15 : 0.10) << "bin " << k;
+      EXPECT_LT(rel_n, POPTOL) << "bin " << k;
     }
   }
   // The normal stress difference is not zero: the cohorts turn with the material (Jaumann).
@@ -494,8 +503,10 @@ TEST(Steady, StrainAgeStiffnessIsTheIntegratedLawsSteadyState) {
   // the ages) against law::Law itself, stepped to steady state as in
   // CalibratedLawRunThroughLawReproducesTheFittedSpectrum, tension clamp off (the exact state
   // has none; with it the long bins, turned by W a ~ 3 rad, lose 40-90% of their stress to it):
-  // the total within 6% (3.2% measured: the merging of 3.7), every bin with >= 2% of the total
-  // within 10% (6.5% measured). Negative control: the age-indexed law's exact state at gd = 2 is
+  // the total within 3% (1.2% measured, 3.2% before the cuts and the mean frame of 3.7; the
+  // stiffness switches by strain are not cut, so part of it is the merged cohorts' switching at
+  // once), every bin with >= 2% of the total within 10% (5.1% measured, 6.5% before). Negative
+  // control: the age-indexed law's exact state at gd = 2 is
   // > 20% away (24.5%; 40-64% in bins 7-10).
   Parameters p = strain_truth();
   p.tension_clamp = false;

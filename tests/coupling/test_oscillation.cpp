@@ -245,16 +245,16 @@ TEST(Oscillation, StrainUnloadingModulusIsTheIntegratedLawsLockIn) {
 }
 
 TEST(Oscillation, TheIntegratedLawsStiffnessInShearAveragesToTheClosedForm) {
-  // docs/theory.md 10.6, 10.7: in steady shear at gd = 1 the closed form's elastic limit
+  // docs/theory.md 10.6, 10.7, 3.7: in steady shear at gd = 1 the closed form's elastic limit
   // G'(T -> 0) = sum n kappa g is the time average of law::Law's instantaneous shear stiffness
   // (its tangent for a step of 1e-7 at rest, sampled every 0.01 over 4 time units after 30),
   // for the age-indexed and the strain-indexed law, scales alternating by 10x between bins (as
-  // the fitted ones do). The instantaneous stiffness swings with the merge cycle (a merged cohort
-  // switches its map when its mean age crosses an edge): its standard deviation is printed, not
-  // bounded. Tolerance on the mean 6%, that of the stepped steady state's total stress
-  // (test_fit.cpp, Steady.*: the merging of docs/theory.md 3.7 places contacts in the wrong bin
-  // by up to ~14% per bin); measured -3.8% (age) and +2.2% (strain). Negative control: the
-  // closed form of the other indexing is 14-15% from the law's mean.
+  // the fitted ones do). By age, the cohorts are cut at the bin edges (3.7), so no merged cohort
+  // switches its map at once: the stiffness is steady to 0.5% (sd measured 0.01%; 7.2% before
+  // the cuts) and within 1% of the closed form (-0.06%; -3.8% before). By strain the cuts do not
+  // reach the stiffness edges: a merged cohort still switches at its mean strain (sd 10.8%,
+  // printed, not bounded) and the mean is within 6% (+1.2%). Negative control: the closed form
+  // of the other indexing is 14-15% from the law's mean.
   for (const double strain_rate : {0.0, 0.7}) {
     Parameters p = truth();
     p.viscosity = 0.0;
@@ -289,7 +289,11 @@ TEST(Oscillation, TheIntegratedLawsStiffnessInShearAveragesToTheClosedForm) {
     std::printf("gamma_r %g: law's shear stiffness mean %.6g (sd %.2f%%), closed form %.6g, "
                 "difference %.2f%%\n",
                 strain_rate, mean, 100.0 * sd / mean, exact, 100.0 * (mean - exact) / exact);
-    EXPECT_NEAR(mean, exact, 0.06 * exact) << "gamma_r " << strain_rate;
+    EXPECT_NEAR(mean, exact, (strain_rate > 0.0 ? 0.06 : 0.01) * exact)
+        << "gamma_r " << strain_rate;
+    if (strain_rate == 0.0) {
+      EXPECT_LT(sd, 0.005 * mean);
+    }
     // Negative control: the other indexing's closed form is farther than the tolerance (14-15%).
     Parameters other = p;
     other.stiffness_strain_rate = strain_rate > 0.0 ? 0.0 : 0.7;
