@@ -183,8 +183,11 @@ std::string AgeSpectrumMaterial::describe() const {
   o.precision(17);
   o << "age-spectrum law (coupling/): " << p.bins() << " age bins (" << p.long_bins
     << " long), stiffness " << law::to_string(p.stiffness) << ", objective rate "
-    << law::to_string(p.objective_rate) << ", c_s = " << p.c_s << ", c_p = " << p.c_p
-    << ", c_f = " << p.c_f;
+    << law::to_string(p.objective_rate) << ", c_s = " << p.c_s << ", c_p = " << p.c_p << ", c_f = "
+    << p.c_f
+    // The state's layout (save/restore): part of a checkpoint's identity, so a checkpoint of
+    // the layout before the stress moment (2026-12-24) is refused in one line.
+    << ", state layout 2 (per cohort 34 values: with the stress moment)";
   return o.str();
 }
 
