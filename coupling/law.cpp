@@ -1026,20 +1026,23 @@ void Law::cut_at_edges(State& s, double dt, double gd, bool perturbed) const {
       const double dlnM = (mj - lo) - wj * exp_mean(xj + kw);
       return std::array<double, 2>{M, M * dlnM}; // E[e^{-kappa (a - ref)}], E relative to m_j
     };
-    Mat3 A = x.n > 0.0 ? Mat3(x.S / x.n) : Mat3::Zero(), B = Mat3::Zero();
+    // In terms of the cohort's totals (no division by n: a population can decay to nothing
+    // while its stress, unloading more slowly, does not): with fT = T / E[(a - age) h],
+    // S_j = f_j (S + (E_j[h] - E[h]) fT) and T_j = f_j E_j[(a - age_j) h] fT.
+    Mat3 fT = Mat3::Zero();
+    double Eh = 0.0;
     const bool linear = std::abs(kappa * w) < 1e-6;
-    if (!flat && x.n > 0.0) {
+    if (!flat) {
       const double var = -w * w * exp_mean_derivative(shape);
-      double Eh = 0.0, Eah = var;
+      double Eah = var;
       if (!linear) {
         const auto m = moments(x.age_lo, w, shape, x.age, x.age);
         Eh = (1.0 - m[0]) / kappa;
         Eah = m[1] / kappa;
       }
-      if (Eah > 0.0) {
-        B = x.T / (x.n * Eah);
-        A = x.S / x.n - Eh * B;
-      }
+      // A spread too small to carry a moment (all contacts at one end) takes none.
+      if (Eah > 1e-12 * w * w)
+        fT = x.T / Eah;
     }
     // Strain along the cohort's ages: linear from its youngest to its oldest contact, shifted
     // so that the parts' n-weighted mean is the cohort's.
@@ -1059,15 +1062,18 @@ void Law::cut_at_edges(State& s, double dt, double gd, bool perturbed) const {
       q.age_lo = lower;
       q.age_hi = upper;
       q.age = lower + wj * exp_mean(xj);
-      if (flat || linear) {
-        q.S = q.n * (A + (q.age - x.age) * B);
-        q.T = flat ? Mat3::Zero() : Mat3((-q.n * wj * wj * exp_mean_derivative(xj)) * B);
+      if (flat) {
+        q.S = f * x.S;
+        q.T.setZero();
+      } else if (linear) { // h = a - age: E_j[h] = age_j - age, E_j[(a - age_j) h] = Var_j
+        q.S = f * (x.S + (q.age - x.age) * fT);
+        q.T = (-f * wj * wj * exp_mean_derivative(xj)) * fT;
       } else {
         // E_j[h] = (1 - E_j[e^{-kappa (a - age)}])/kappa; E_j[(a - age_j) h] = e^{-kappa (age_j -
         // age)} M_j'(kappa)/kappa.
         const auto m = moments(lower, wj, xj, q.age, x.age);
-        q.S = q.n * (A + ((1.0 - m[0]) / kappa) * B);
-        q.T = (q.n * m[1] / kappa) * B;
+        q.S = f * (x.S + ((1.0 - m[0]) / kappa - Eh) * fT);
+        q.T = (f * m[1] / kappa) * fT;
       }
       q.strain_lo = strain_at(lower);
       q.strain_hi = strain_at(upper);

@@ -324,7 +324,10 @@ TEST(Objectivity, RotationAboutTheVorticityAxisIsExact) {
     const double e = objectivity_error(law, spin_about(Vec3(0, 1, 0), 0.7), dt);
     std::printf("Jaumann, rotation about the vorticity axis, dt %.2f: max relative error %.2e\n",
                 dt, e);
-    EXPECT_LT(e, 1e-12) << dt;
+    // Round-off only (0.9-1.1e-12 at dt 0.01 over the 20 time units: every step cuts a part at
+    // each bin edge and merges it into the next bin, docs/theory.md 3.7, each merge summing the
+    // spatial stresses of two differently rounded frames).
+    EXPECT_LT(e, 3e-12) << dt;
   }
 }
 
@@ -525,6 +528,29 @@ TEST(Convergence, OscillatoryShearWithRateDependentRatesIsSecondOrder) {
   }
 }
 
+TEST(State, CutsStayFiniteWhenAPopulationDecaysToNothing) {
+  // docs/theory.md 3.7: a bin that loses contacts far faster than stress leaves merged cohorts
+  // whose population passes through the subnormal numbers (~1e-310) while their stress does
+  // not; the cuts must split such a cohort by its totals, never by stress per contact (S/n =
+  // inf gave NaN in the Couette cell's wall layer at gamma_dot ~ 7e3). Bin [0.03, 0.1) with
+  // r_g from 8e3 to 1.4e4 (the population reaches 1e-308 near its upper edge, where the cuts
+  // act, for some of them) against r_S = 1, steps of 1e-3 in steady shear: the stress stays
+  // finite and every population >= 0. Without the fix the stress is NaN for some r_g.
+  for (double rg = 8000.0; rg <= 14000.0; rg += 150.0) {
+    Parameters p = full_law();
+    p.population_rate[4] = rg;
+    p.stress_rate[4] = 1.0;
+    const Law law(p);
+    State s = law.initial_state();
+    advance(law, s, shear(0.2), 1e-3, 0.5, false);
+    EXPECT_TRUE(law.stress(s).allFinite()) << "r_g " << rg;
+    for (const Cohort& c : s.cohorts) {
+      EXPECT_TRUE(c.S.allFinite() && c.T.allFinite() && std::isfinite(c.age)) << "r_g " << rg;
+      EXPECT_GE(c.n, 0.0);
+    }
+  }
+}
+
 TEST(State, SpectrumSumsOntoThePartitionAndCohortsStayBounded) {
   const Law law(full_law());
   State s = law.initial_state();
@@ -657,7 +683,7 @@ TEST(Viscosity, RotationAboutTheVorticityAxisIsExact) {
   const Law law(p);
   const double e = objectivity_error(law, spin_about(Vec3(0, 1, 0), 0.7), 0.01);
   std::printf("viscosity, rotation about the vorticity axis: max relative error %.2e\n", e);
-  EXPECT_LT(e, 1e-12);
+  EXPECT_LT(e, 3e-12); // round-off, as in Objectivity.RotationAboutTheVorticityAxisIsExact
 }
 
 TEST(Formation, QuasiStaticBelowTheRateIsAConstantRatePerUnitStrain) {
