@@ -124,6 +124,20 @@ double exp_mean_derivative(double x) {
   return 0.25 / (sh * sh) - 1.0 / (x * x);
 }
 
+// exp_mean and its derivative from one exponential: for x > 0, e = e^{-x}, exp_mean = 1/x -
+// e/(1 - e), exp_mean' = e/(1 - e)^2 - 1/x^2; x < 0 by exp_mean(-x) = 1 - exp_mean(x).
+void exp_mean_and_derivative(double x, double& g, double& dg) {
+  if (std::abs(x) < 1e-3) {
+    g = 0.5 - x / 12.0 + x * x * x / 720.0;
+    dg = -1.0 / 12.0 + x * x / 240.0;
+    return;
+  }
+  const double y = std::abs(x), e = std::exp(-y), d = 1.0 - e;
+  const double gy = 1.0 / y - e / d;
+  g = x > 0.0 ? gy : 1.0 - gy;
+  dg = e / (d * d) - 1.0 / (y * y);
+}
+
 // The x whose exp_mean is mu in (0, 1): Newton's method from 1/mu - 1/(1 - mu) (exact in both
 // tails, slope -8 against -12 at mu = 1/2), safeguarded by bisection on the bracket. mu is
 // clamped to [1e-12, 1 - 1e-12] (x up to ~1e12: all the contacts at one end).
@@ -134,11 +148,13 @@ double exp_shape(double mu) {
   double lo = mu < 0.5 ? 0.0 : -2.0 / (1.0 - mu) - 1.0, hi = mu < 0.5 ? 2.0 / mu + 1.0 : 0.0;
   double x = 1.0 / mu - 1.0 / (1.0 - mu);
   for (int i = 0; i < 60; ++i) {
-    const double f = exp_mean(x) - mu; // decreasing in x
-    if (std::abs(f) <= 1e-14 * std::min(mu, 1.0 - mu))
+    double g, dg;
+    exp_mean_and_derivative(x, g, dg);
+    const double f = g - mu; // decreasing in x
+    if (std::abs(f) <= 1e-13 * std::min(mu, 1.0 - mu))
       break;
     (f > 0.0 ? lo : hi) = x;
-    double next = x - f / exp_mean_derivative(x);
+    double next = x - f / dg;
     if (!(next > lo && next < hi))
       next = 0.5 * (lo + hi);
     x = next;
@@ -399,7 +415,8 @@ bool Parameters::operator==(const Parameters& o) const {
          formation_exponent == o.formation_exponent &&
          formation_quasistatic_rate == o.formation_quasistatic_rate &&
          onset_stress == o.onset_stress && objective_rate == o.objective_rate &&
-         tension_clamp == o.tension_clamp && max_cohorts == o.max_cohorts;
+         tension_clamp == o.tension_clamp && cut_at_edges == o.cut_at_edges &&
+         max_cohorts == o.max_cohorts;
 }
 
 // ------------------------------------------------------------------------------ kinematics
@@ -571,7 +588,7 @@ Law::Law(Parameters p) : p_(std::move(p)) {
 
 State Law::initial_state() const {
   State s;
-  s.cohorts.reserve(p_.max_cohorts + 1 + p_.bins()); // + the parts of cut_at_edges
+  s.cohorts.reserve(p_.max_cohorts + 1 + (p_.cut_at_edges ? p_.bins() : 0)); // + cut parts
   return s;
 }
 
@@ -771,7 +788,8 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     if (dn_dgd != 0.0)
       *tangent += (dn_dgd * M * local) * dgd_dD.transpose();
   };
-  cut_at_edges(s, dt, gd, perturbed);
+  if (p_.cut_at_edges)
+    cut_at_edges(s, dt, gd, perturbed);
   for (Cohort& c : s.cohorts) {
     const std::size_t k = bin_of(c.age);
     const bool inside = c.age + dt <= upper_[k];

@@ -116,7 +116,11 @@ struct Parameters {
   Mat3 onset_stress = Mat3::Zero();
 
   ObjectiveRate objective_rate = ObjectiveRate::jaumann;
-  bool tension_clamp = true;    ///< project each cohort's stress onto the compressive cone
+  bool tension_clamp = true; ///< project each cohort's stress onto the compressive cone
+  /// Cut cohorts at the age-bin edges before each step (docs/theory.md 3.7): no merge-cycle
+  /// stiffness swing and exact steady populations, at about 3x the cost of a step in steady
+  /// shear (12 against 3.9 us). Off by default.
+  bool cut_at_edges = false;
   std::size_t max_cohorts = 64; ///< capacity of the state (reserved once)
 
   std::size_t bins() const { return partition.size(); }

@@ -118,6 +118,7 @@ std::vector<Entry> entries(const Parameters& p) {
       {"Formation", "Onset stress", list(components(p.onset_stress))},
       {"Integration", "Objective rate", to_string(p.objective_rate)},
       {"Integration", "Tension clamp", p.tension_clamp ? "true" : "false"},
+      {"Integration", "Cut at bin edges", p.cut_at_edges ? "true" : "false"},
       {"Integration", "Maximum cohorts", std::to_string(p.max_cohorts)},
   };
 }
@@ -231,6 +232,11 @@ void declare(params::Registry& r) {
   r.declare("Tension clamp", value("Tension clamp"), Patterns::Bool(),
             "Project every cohort's stress onto the compressive cone (no tensile normal stress "
             "along any contact direction).");
+  r.declare("Cut at bin edges", value("Cut at bin edges"), Patterns::Bool(),
+            "Cut every cohort at the age-bin edges it reaches in a step, so that no merged "
+            "cohort switches its stiffness and rates at once (docs/theory.md 3.7): a steady "
+            "instantaneous stiffness and exact steady populations, at about 3x the cost of a "
+            "step in steady shear.");
   r.declare("Maximum cohorts", value("Maximum cohorts"), Patterns::Integer(2, 100000),
             "Capacity of the cohort list; beyond it neighbours closest in log age merge.");
   r.leave();
@@ -319,6 +325,7 @@ Parameters read(const params::Registry& r, const std::string& prefix) {
   p.onset_stress = tensor(parse_list(get("Formation/Onset stress"), "Formation/Onset stress"));
   p.objective_rate = objective_rate_from_string(get("Integration/Objective rate"));
   p.tension_clamp = r.get_bool(base + "Integration/Tension clamp");
+  p.cut_at_edges = r.get_bool(base + "Integration/Cut at bin edges");
   p.max_cohorts = static_cast<std::size_t>(r.get_integer(base + "Integration/Maximum cohorts"));
   p.validate();
   return p;

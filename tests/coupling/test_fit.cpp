@@ -139,29 +139,38 @@ AgeTotals stepped_steady_state(const Parameters& q, double gd) {
   return mean;
 }
 
-/// law::Law of p stepped to steady state at gd against p's exact steady spectrum: the total
-/// within 3%, every bin with >= 2% of the total within 10% and its population within POPTOL;
-/// and the exact state of `control`
-/// more than 20% away in total (the test can fail).
-void expect_stepped_steady_state(const Parameters& p, double gd, const Parameters& control,
+/// law::Law of p stepped to steady state at gd against p's exact steady spectrum, with and
+/// without the cuts at bin edges (docs/theory.md 3.7): every bin with >= 2% of the total within
+/// 10%; with the cuts the total within 3% and every such bin's population within POPTOL,
+/// without them the total within 6% (the merged cohorts age at the rates of their mean age and
+/// place contacts in the wrong bin by a few percent). And the exact state of `control` more
+/// than 20% away in total (the test can fail).
+void expect_stepped_steady_state(const Parameters& p0, double gd, const Parameters& control,
                                  const char* what) {
-  const SteadySpectrum s = steady_spectrum(p, gd);
-  const AgeTotals bins = stepped_steady_state(p, gd);
-  const Mat3 total = s.total();
-  for (std::size_t k = 0; k < p.bins(); ++k)
-    if (s.S[k].norm() >= 0.02 * total.norm()) {
-      const double rel = (bins.S[k] - s.S[k]).norm() / s.S[k].norm();
-      const double rel_n = std::abs(bins.n[k] / s.n[k] - 1.0);
-      std::printf("%s, bin %zu: law::Law vs exact %.3g, population %.2g\n", what, k, rel, rel_n);
-      EXPECT_LT(rel, 0.10) << what << ", bin " << k;
-      EXPECT_LT(rel_n, POPTOL) << what << ", bin " << k;
-    }
-  const double e = (bins.total_S() - total).norm() / total.norm();
-  const double away = (steady_spectrum(control, gd).total() - total).norm() / total.norm();
-  std::printf("%s at gd = %g: law::Law vs the exact steady state %.3g; the control %.3g away\n",
-              what, gd, e, away);
-  EXPECT_LT(e, 0.03) << what;
-  EXPECT_GT(away, 0.20) << what;
+  for (const bool cuts : {false, true}) {
+    Parameters p = p0;
+    p.cut_at_edges = cuts;
+    const SteadySpectrum s = steady_spectrum(p, gd);
+    const AgeTotals bins = stepped_steady_state(p, gd);
+    const Mat3 total = s.total();
+    for (std::size_t k = 0; k < p.bins(); ++k)
+      if (s.S[k].norm() >= 0.02 * total.norm()) {
+        const double rel = (bins.S[k] - s.S[k]).norm() / s.S[k].norm();
+        const double rel_n = std::abs(bins.n[k] / s.n[k] - 1.0);
+        std::printf("%s%s, bin %zu: law::Law vs exact %.3g, population %.2g\n", what,
+                    cuts ? " (cuts)" : "", k, rel, rel_n);
+        EXPECT_LT(rel, 0.10) << what << ", bin " << k << ", cuts " << cuts;
+        if (cuts) {
+          EXPECT_LT(rel_n, POPTOL) << what << ", bin " << k;
+        }
+      }
+    const double e = (bins.total_S() - total).norm() / total.norm();
+    const double away = (steady_spectrum(control, gd).total() - total).norm() / total.norm();
+    std::printf("%s%s at gd = %g: law::Law vs the exact steady state %.3g; the control %.3g away\n",
+                what, cuts ? " (cuts)" : "", gd, e, away);
+    EXPECT_LT(e, cuts ? 0.03 : 0.06) << what;
+    EXPECT_GT(away, 0.20) << what;
+  }
 }
 
 } // namespace
@@ -171,15 +180,16 @@ TEST(Steady, CalibratedLawRunThroughLawReproducesTheFittedSpectrum) {
   // (law::Law, tension clamp on) from empty to steady state at gd = 2 (long-age time
   // c_s/gd = 0.75; t = 30 is 40 of them), bin totals averaged over the last 4 time units (two
   // merge slots of the widest finite bins).
-  // Against the exact steady state of the same parameters (docs/theory.md 3.7): the law cuts its
-  // cohorts at the bin edges (populations by the truncated-exponential reconstruction, which is
-  // exact for this steady stream: every bin's population within 1e-3, measured <= 2e-4) and
-  // loads merged contacts in their n-weighted mean frame. Tolerances: the total stress within
-  // 1% (measured 0.27%; 2.0% before the cuts and the mean frame), every bin carrying >= 2% of
-  // it within 10%, bin 8 ([2, 3), the first long bin) within 15%: its exact steady stress has
-  // a tensile xx (+6.7e-5) that the law's tension clamp forbids (measured 12.4%; 1.9% with the
-  // clamp off). Before the cuts the populations were off by 1-8% per bin.
-  // Against the data it was fitted to: the total within 3% plus 1.96 of its standard error.
+  // Against the exact steady state of the same parameters (docs/theory.md 3.7), both ways:
+  // - with the cuts at bin edges (populations by the truncated-exponential reconstruction,
+  //   exact for this steady stream: every bin's population within 1e-3, measured <= 2e-4) the
+  //   total stress within 1% (measured 0.27%);
+  // - without them (the default) within 3% (1.4%; 2.0% before the merged cohorts' mean frame):
+  //   merged cohorts age at the rates of their mean age, populations off by 1-4% per bin.
+  // Every bin carrying >= 2% of the total within 10%, bin 8 ([2, 3), the first long bin) within
+  // 15%: its exact steady stress has a tensile xx (+6.7e-5) that the law's tension clamp
+  // forbids (measured 12.4% with the cuts; 1.9% with the clamp off).
+  // Against the data it was fitted to: the same tolerance plus 1.96 of its standard error.
   const Parameters p = truth();
   std::mt19937_64 rng(7);
   std::vector<CalibrationRun> runs;
@@ -191,27 +201,35 @@ TEST(Steady, CalibratedLawRunThroughLawReproducesTheFittedSpectrum) {
   const Parameters& q = c.parameters;
   const double gd = 2.0;
   const SteadySpectrum s = steady_spectrum(q, gd);
-  const AgeTotals mean = stepped_steady_state(q, gd);
   const Mat3 total = s.total();
-  const double total_error = (mean.total_S() - total).norm() / total.norm();
-  Mat3 data = Mat3::Zero(), var = Mat3::Zero();
-  for (std::size_t k = 0; k < q.bins(); ++k) {
-    data += runs[2].S[k];
-    var += runs[2].S_error[k].cwiseProduct(runs[2].S_error[k]);
-  }
-  const double data_error = (sym(mean.total_S()) - sym(data)).norm() / data.norm();
-  std::printf("calibrated law::Law at gd = 2: total stress %.3g relative to its exact steady "
-              "state, %.3g relative to the fitted data (data error %.3g)\n",
-              total_error, data_error, std::sqrt(var.sum()) / data.norm());
-  EXPECT_LT(total_error, 0.01);
-  EXPECT_LT(data_error, 0.01 + 1.96 * std::sqrt(var.sum()) / data.norm());
-  for (std::size_t k = 0; k < q.bins(); ++k) {
-    const double rel = (mean.S[k] - s.S[k]).norm() / s.S[k].norm();
-    if (s.S[k].norm() >= 0.02 * total.norm()) {
-      const double rel_n = std::abs(mean.n[k] / s.n[k] - 1.0);
-      std::printf("calibrated, bin %zu: law::Law vs exact %.3g, population %.2g\n", k, rel, rel_n);
-      EXPECT_LT(rel, k == 8 ? 0.15 : 0.10) << "bin " << k;
-      EXPECT_LT(rel_n, POPTOL) << "bin " << k;
+  for (const bool cuts : {false, true}) {
+    Parameters qc = q;
+    qc.cut_at_edges = cuts;
+    const AgeTotals mean = stepped_steady_state(qc, gd);
+    const double total_error = (mean.total_S() - total).norm() / total.norm();
+    Mat3 data = Mat3::Zero(), var = Mat3::Zero();
+    for (std::size_t k = 0; k < q.bins(); ++k) {
+      data += runs[2].S[k];
+      var += runs[2].S_error[k].cwiseProduct(runs[2].S_error[k]);
+    }
+    const double data_error = (sym(mean.total_S()) - sym(data)).norm() / data.norm();
+    std::printf("calibrated law::Law%s at gd = 2: total stress %.3g relative to its exact steady "
+                "state, %.3g relative to the fitted data (data error %.3g)\n",
+                cuts ? " (cuts)" : "", total_error, data_error, std::sqrt(var.sum()) / data.norm());
+    const double tol = cuts ? 0.01 : 0.03;
+    EXPECT_LT(total_error, tol) << "cuts " << cuts;
+    EXPECT_LT(data_error, tol + 1.96 * std::sqrt(var.sum()) / data.norm()) << "cuts " << cuts;
+    for (std::size_t k = 0; k < q.bins(); ++k) {
+      const double rel = (mean.S[k] - s.S[k]).norm() / s.S[k].norm();
+      if (s.S[k].norm() >= 0.02 * total.norm()) {
+        const double rel_n = std::abs(mean.n[k] / s.n[k] - 1.0);
+        std::printf("calibrated%s, bin %zu: law::Law vs exact %.3g, population %.2g\n",
+                    cuts ? " (cuts)" : "", k, rel, rel_n);
+        EXPECT_LT(rel, k == 8 ? 0.15 : 0.10) << "bin " << k << ", cuts " << cuts;
+        if (cuts) {
+          EXPECT_LT(rel_n, POPTOL) << "bin " << k;
+        }
+      }
     }
   }
   // The normal stress difference is not zero: the cohorts turn with the material (Jaumann).

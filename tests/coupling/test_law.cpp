@@ -324,10 +324,7 @@ TEST(Objectivity, RotationAboutTheVorticityAxisIsExact) {
     const double e = objectivity_error(law, spin_about(Vec3(0, 1, 0), 0.7), dt);
     std::printf("Jaumann, rotation about the vorticity axis, dt %.2f: max relative error %.2e\n",
                 dt, e);
-    // Round-off only (0.9-1.1e-12 at dt 0.01 over the 20 time units: every step cuts a part at
-    // each bin edge and merges it into the next bin, docs/theory.md 3.7, each merge summing the
-    // spatial stresses of two differently rounded frames).
-    EXPECT_LT(e, 3e-12) << dt;
+    EXPECT_LT(e, 1e-12) << dt;
   }
 }
 
@@ -538,6 +535,7 @@ TEST(State, CutsStayFiniteWhenAPopulationDecaysToNothing) {
   // finite and every population >= 0. Without the fix the stress is NaN for some r_g.
   for (double rg = 8000.0; rg <= 14000.0; rg += 150.0) {
     Parameters p = full_law();
+    p.cut_at_edges = true;
     p.population_rate[4] = rg;
     p.stress_rate[4] = 1.0;
     const Law law(p);
@@ -683,7 +681,7 @@ TEST(Viscosity, RotationAboutTheVorticityAxisIsExact) {
   const Law law(p);
   const double e = objectivity_error(law, spin_about(Vec3(0, 1, 0), 0.7), 0.01);
   std::printf("viscosity, rotation about the vorticity axis: max relative error %.2e\n", e);
-  EXPECT_LT(e, 3e-12); // round-off, as in Objectivity.RotationAboutTheVorticityAxisIsExact
+  EXPECT_LT(e, 1e-12);
 }
 
 TEST(Formation, QuasiStaticBelowTheRateIsAConstantRatePerUnitStrain) {

@@ -249,14 +249,21 @@ TEST(Oscillation, TheIntegratedLawsStiffnessInShearAveragesToTheClosedForm) {
   // G'(T -> 0) = sum n kappa g is the time average of law::Law's instantaneous shear stiffness
   // (its tangent for a step of 1e-7 at rest, sampled every 0.01 over 4 time units after 30),
   // for the age-indexed and the strain-indexed law, scales alternating by 10x between bins (as
-  // the fitted ones do). By age, the cohorts are cut at the bin edges (3.7), so no merged cohort
-  // switches its map at once: the stiffness is steady to 0.5% (sd measured 0.01%; 7.2% before
-  // the cuts) and within 1% of the closed form (-0.06%; -3.8% before). By strain the cuts do not
-  // reach the stiffness edges: a merged cohort still switches at its mean strain (sd 10.8%,
-  // printed, not bounded) and the mean is within 6% (+1.2%). Negative control: the closed form
-  // of the other indexing is 14-15% from the law's mean.
-  for (const double strain_rate : {0.0, 0.7}) {
+  // the fitted ones do). By age with the cuts at bin edges (3.7) no merged cohort switches its
+  // map at once: the stiffness is steady to 0.5% (sd measured 0.01%) and within 1% of the closed
+  // form (-0.06%). Without them (the default) and by strain (whose stiffness edges are not cut)
+  // a merged cohort switches at its mean age or strain: sd 7.2% and 10.8%, printed, not bounded,
+  // the mean within 6% (-3.8%, +1.2%). Negative control: the closed form of the other indexing
+  // is 14-15% from the law's mean.
+  struct Case {
+    double strain_rate;
+    bool cuts;
+  };
+  for (const Case run : {Case{0.0, false}, Case{0.0, true}, Case{0.7, false}}) {
+    const double strain_rate = run.strain_rate;
+    const bool cuts = run.cuts;
     Parameters p = truth();
+    p.cut_at_edges = cuts;
     p.viscosity = 0.0;
     p.tension_clamp = false;
     for (std::size_t k = 0; k < p.bins(); ++k)
@@ -286,12 +293,12 @@ TEST(Oscillation, TheIntegratedLawsStiffnessInShearAveragesToTheClosedForm) {
     }
     const double mean = sum / n, sd = std::sqrt(std::max(0.0, sum2 / n - mean * mean));
     const double exact = complex_modulus(p, 1.0, 1e-7).real();
-    std::printf("gamma_r %g: law's shear stiffness mean %.6g (sd %.2f%%), closed form %.6g, "
+    std::printf("gamma_r %g%s: law's shear stiffness mean %.6g (sd %.2f%%), closed form %.6g, "
                 "difference %.2f%%\n",
-                strain_rate, mean, 100.0 * sd / mean, exact, 100.0 * (mean - exact) / exact);
-    EXPECT_NEAR(mean, exact, (strain_rate > 0.0 ? 0.06 : 0.01) * exact)
-        << "gamma_r " << strain_rate;
-    if (strain_rate == 0.0) {
+                strain_rate, cuts ? " (cuts)" : "", mean, 100.0 * sd / mean, exact,
+                100.0 * (mean - exact) / exact);
+    EXPECT_NEAR(mean, exact, (cuts ? 0.01 : 0.06) * exact) << "gamma_r " << strain_rate;
+    if (cuts) {
       EXPECT_LT(sd, 0.005 * mean);
     }
     // Negative control: the other indexing's closed form is farther than the tolerance (14-15%).
