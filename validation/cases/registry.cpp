@@ -16,7 +16,8 @@ namespace enduring::validation {
 // 2 x 375 time units on 2 ranks (case 07 runs it), case 02's ensembles 2 x 170 per model, case 06's
 // slowest rate (405 time units) on one lane against the other four on the other, case 10's 16
 // branches of 50, case 12's LAMMPS run at the quick tier's measured 8.8e6 particle-steps per second
-// (3.4e8 in 39 s). Case 11 (the FEM) is not measured in the paper tier.
+// (3.4e8 in 39 s). Case 11 (the FEM): 1700 s in the paper tier's third run (2026-12-24, Zen 5 host,
+// loaded; the whole tier took 3809 s there against the 2994 s these figures add up to).
 const std::vector<CaseSpec>& registry() {
   static const std::vector<CaseSpec> list = {
       {"01_binary_collision", "binary collision time and restitution, linear and Hertz",
@@ -40,7 +41,7 @@ const std::vector<CaseSpec>& registry() {
       {"10_slow_relaxation", "power-law versus logarithmic slow relaxation", "Eqs. 24-30", 95, 540,
        run_slow_relaxation, ""},
       {"11_couette_cell", "Couette torque relaxation, loops and shear band", "Sec. IV, ref. 14", 25,
-       600, run_couette_cell, ""},
+       1700, run_couette_cell, ""},
       {"12_lammps_crosscheck", "effective friction, coordination and breakage rate vs LAMMPS",
        "Sec. III", 40, 270, lammps_available() ? run_lammps_crosscheck : nullptr,
        "Debian's LAMMPS (apt-get install lammps): `lmp` (or $ENDURING_LAMMPS) not found"},
