@@ -86,6 +86,22 @@ void BM_LawStepSteadyShear(benchmark::State& bench) {
 }
 BENCHMARK(BM_LawStepSteadyShear);
 
+// The same with the cuts at bin edges (law.prm Cut at bin edges, docs/theory.md 3.7).
+void BM_LawStepSteadyShearCuts(benchmark::State& bench) {
+  Parameters p = bench_law(true);
+  p.cut_at_edges = true;
+  const Law law(p);
+  State s = law.initial_state();
+  for (int i = 0; i < 20000; ++i)
+    law.step(s, shear(0.1), 1e-3, false);
+  for (auto _ : bench) {
+    law.step(s, shear(0.1), 1e-3, false);
+    benchmark::DoNotOptimize(s.cohorts.data());
+  }
+  bench.counters["cohorts"] = static_cast<double>(s.cohorts.size());
+}
+BENCHMARK(BM_LawStepSteadyShearCuts);
+
 // The step with the consistent tangent (what a Newton iteration asks for); second argument as
 // above.
 void BM_LawStepWithTangent(benchmark::State& bench) {
