@@ -102,6 +102,24 @@ void BM_LawStepSteadyShearCuts(benchmark::State& bench) {
 }
 BENCHMARK(BM_LawStepSteadyShearCuts);
 
+// The same with a strain-age stiffness and the unloading per strain (docs/theory.md 3.3c-d,
+// `enduring fit --stiffness-age strain --unloading-age strain`).
+void BM_LawStepSteadyShearStrainUnloading(benchmark::State& bench) {
+  Parameters p = bench_law(true);
+  p.stiffness_strain_rate = 0.1;
+  p.unloading_per_strain.assign(p.bins(), 20.0);
+  const Law law(p);
+  State s = law.initial_state();
+  for (int i = 0; i < 20000; ++i)
+    law.step(s, shear(0.1), 1e-3, false);
+  for (auto _ : bench) {
+    law.step(s, shear(0.1), 1e-3, false);
+    benchmark::DoNotOptimize(s.cohorts.data());
+  }
+  bench.counters["cohorts"] = static_cast<double>(s.cohorts.size());
+}
+BENCHMARK(BM_LawStepSteadyShearStrainUnloading);
+
 // The step with the consistent tangent (what a Newton iteration asks for); second argument as
 // above.
 void BM_LawStepWithTangent(benchmark::State& bench) {

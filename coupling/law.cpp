@@ -769,6 +769,9 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
   };
   std::array<Factors, max_bins> shared;
   std::array<bool, max_bins> ready{};
+  // With the unloading per strain (3.3d): the factors of the last (age bin, stiffness bin) pair.
+  Factors last_factors;
+  std::size_t last_k = max_bins, last_j = max_bins;
 
   // R_mid^T D R_mid = R^T (Q1^T D Q1) R and R_{n+1} = (Q2 Q1) R: two products per step instead
   // of two per cohort.
@@ -797,12 +800,28 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     const double s0 = strain_age ? c.strain / p_.stiffness_strain_rate : c.age;
     Factors local;
     const Factors* f = &local;
-    if (inside && rates_age_independent(k, perturbed) && !unloads_in_strain) {
+    const bool shareable = inside && rates_age_independent(k, perturbed);
+    std::size_t j_strain = 0;
+    if (shareable && !unloads_in_strain) {
       if (!ready[k]) {
         shared[k] = factors_of(integrate_rates(c.age, c.age + dt, gd, perturbed, k));
         ready[k] = true;
       }
       f = &shared[k];
+    } else if (shareable && s0 + ds <= upper_[j_strain = bin_of(s0)]) {
+      // 3.3d inside one stiffness bin j as well: the step's unloading is gamma_r U_j ds for
+      // every such cohort, so the factors depend on (k, j) only. Cohorts come in age order, so
+      // neighbours share the pair: the last one is kept.
+      if (k != last_k || j_strain != last_j) {
+        RateIntegrals r = integrate_rates(c.age, c.age + dt, gd, perturbed, k);
+        const double U = p_.unloading_per_strain[j_strain];
+        r.stress += p_.stiffness_strain_rate * U * ds;
+        r.d_stress += U * dt;
+        last_factors = factors_of(r);
+        last_k = k;
+        last_j = j_strain;
+      }
+      f = &last_factors;
     } else {
       RateIntegrals r = integrate_rates(c.age, c.age + dt, gd, perturbed, k);
       if (unloads_in_strain) { // 3.3d: + gamma_r int U ds over the stiffness ages of the step
