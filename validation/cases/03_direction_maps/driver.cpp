@@ -6,6 +6,7 @@
 #include "common/hdf5.hpp"
 #include "dem/stats/direction_grid.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -105,29 +106,37 @@ CaseOutput run_direction_maps(const CaseContext& ctx) {
       raw.blocks, [&](const std::vector<double>& s) { return region(s, raw, all, compression); });
   o.values["stagnation_minus_compression_z"] = {d_sp.value / d_sp.error, 0};
 
-  // The all-age maximum of the map smoothed over 3 x 3 cells (pooled counts), and its angular
-  // distance from the nearer stagnation point.
-  double best = -1, best_t = 0, best_p = 0;
-  for (std::size_t r = 0; r < R; ++r)
-    for (std::size_t c = 0; c < C; ++c) {
-      std::vector<Cell> cells;
-      for (int dr = -1; dr <= 1; ++dr)
-        for (int dc = -1; dc <= 1; ++dc) {
-          const int rr = int(r) + dr;
-          if (rr >= 0 && rr < int(R))
-            cells.push_back({std::size_t(rr), std::size_t((int(c) + dc + int(C)) % int(C))});
-        }
-      const double v = region(total, raw, all, cells);
-      if (v > best) {
-        best = v;
-        best_t = Grid::theta_centre(r);
-        best_p = Grid::phi_centre(c);
-      }
-    }
   auto angle = [](double t1, double p1, double t2, double p2) {
     const double c = std::sin(t1) * std::sin(t2) * std::cos(p1 - p2) + std::cos(t1) * std::cos(t2);
     return std::acos(std::clamp(c, -1.0, 1.0)) * 180 / M_PI;
   };
+  // The all-age maximum of the map smoothed over equal-area caps (pooled counts over the cells
+  // whose centres lie within alpha of the cap's centre cell), and its angular distance from the
+  // nearer stagnation point. alpha gives the cap the solid angle of a 3 x 3-cell window at the
+  // equator. Until 2026-12-24 the window was 3 x 3 cells everywhere, whose solid angle shrinks
+  // towards the poles: noisier there, so the maximum over unequal windows favoured the poles
+  // (the quick tier's maximum at theta = 5 deg in sessions 1-11, README.md).
+  double equator_window = 0;
+  for (std::size_t r = R / 2 - 1; r <= R / 2 + 1; ++r)
+    equator_window += 3 * Grid::solid_angle(r);
+  const double alpha = std::acos(1.0 - equator_window / (2 * M_PI)) * 180 / M_PI;
+  o.values["all_max_cap_radius_deg"] = {alpha, 0};
+  double best = -1, best_t = 0, best_p = 0;
+  for (std::size_t r = 0; r < R; ++r)
+    for (std::size_t c = 0; c < C; ++c) {
+      const double t0 = Grid::theta_centre(r), p0 = Grid::phi_centre(c);
+      std::vector<Cell> cells;
+      for (std::size_t rr = 0; rr < R; ++rr)
+        for (std::size_t cc = 0; cc < C; ++cc)
+          if (angle(t0, p0, Grid::theta_centre(rr), Grid::phi_centre(cc)) <= alpha + 1e-9)
+            cells.push_back({rr, cc});
+      const double v = region(total, raw, all, cells);
+      if (v > best) {
+        best = v;
+        best_t = t0;
+        best_p = p0;
+      }
+    }
   o.values["all_max_theta_deg"] = {best_t * 180 / M_PI, 0};
   o.values["all_max_phi_deg"] = {best_p * 180 / M_PI, 0};
   o.values["all_max_offset_from_stagnation_deg"] = {
