@@ -72,24 +72,9 @@ void BM_LawStep(benchmark::State& bench) {
 }
 BENCHMARK(BM_LawStep)->Args({16, 0})->Args({64, 0})->Args({64, 1});
 
-// Steady shear from a developed spectrum: formation, merging, the clamp.
-void BM_LawStepSteadyShear(benchmark::State& bench) {
-  const Law law(bench_law(true));
-  State s = law.initial_state();
-  for (int i = 0; i < 20000; ++i)
-    law.step(s, shear(0.1), 1e-3, false);
-  for (auto _ : bench) {
-    law.step(s, shear(0.1), 1e-3, false);
-    benchmark::DoNotOptimize(s.cohorts.data());
-  }
-  bench.counters["cohorts"] = static_cast<double>(s.cohorts.size());
-}
-BENCHMARK(BM_LawStepSteadyShear);
-
-// The same with the cuts at bin edges (law.prm Cut at bin edges, docs/theory.md 3.7).
-void BM_LawStepSteadyShearCuts(benchmark::State& bench) {
-  Parameters p = bench_law(true);
-  p.cut_at_edges = true;
+// Steady shear from a developed spectrum (20000 steps of 1e-3 at 0.1): formation, merging, the
+// clamp.
+void steady_shear_steps(benchmark::State& bench, const Parameters& p) {
   const Law law(p);
   State s = law.initial_state();
   for (int i = 0; i < 20000; ++i)
@@ -99,6 +84,18 @@ void BM_LawStepSteadyShearCuts(benchmark::State& bench) {
     benchmark::DoNotOptimize(s.cohorts.data());
   }
   bench.counters["cohorts"] = static_cast<double>(s.cohorts.size());
+}
+
+void BM_LawStepSteadyShear(benchmark::State& bench) {
+  steady_shear_steps(bench, bench_law(true));
+}
+BENCHMARK(BM_LawStepSteadyShear);
+
+// The same with the cuts at bin edges (law.prm Cut at bin edges, docs/theory.md 3.7).
+void BM_LawStepSteadyShearCuts(benchmark::State& bench) {
+  Parameters p = bench_law(true);
+  p.cut_at_edges = true;
+  steady_shear_steps(bench, p);
 }
 BENCHMARK(BM_LawStepSteadyShearCuts);
 
@@ -108,15 +105,7 @@ void BM_LawStepSteadyShearStrainUnloading(benchmark::State& bench) {
   Parameters p = bench_law(true);
   p.stiffness_strain_rate = 0.1;
   p.unloading_per_strain.assign(p.bins(), 20.0);
-  const Law law(p);
-  State s = law.initial_state();
-  for (int i = 0; i < 20000; ++i)
-    law.step(s, shear(0.1), 1e-3, false);
-  for (auto _ : bench) {
-    law.step(s, shear(0.1), 1e-3, false);
-    benchmark::DoNotOptimize(s.cohorts.data());
-  }
-  bench.counters["cohorts"] = static_cast<double>(s.cohorts.size());
+  steady_shear_steps(bench, p);
 }
 BENCHMARK(BM_LawStepSteadyShearStrainUnloading);
 
