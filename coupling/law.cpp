@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <cstdlib>
 #include <limits>
 #include <sstream>
 
@@ -99,33 +98,18 @@ inline void add_rotated(std::array<double, 6>& acc, const Mat3& R, const Vec6& x
     acc[std::size_t(m)] += scale * T.row(mandel::row[m]).dot(R.row(mandel::col[m]));
 }
 
+// The relative tolerance of every merge and cut decision (docs/theory.md 3.7, "Ties").
+constexpr double tie = 1e-9;
+
 // The density of a cohort's contacts over its age span [lo, hi], reconstructed for cutting it
 // at bin edges (docs/theory.md 3.7): a truncated exponential f(u) ~ e^{-x u} in u = (a - lo)/w,
 // w = hi - lo, whose mean is the cohort's mean age. It is exact for the steady stream through a
 // bin whose rates do not depend on age (the contacts that entered earlier have decayed longer),
 // and uniform (x = 0) for a cohort whose mean is its midpoint.
 //
-// exp_mean(x) = int u e^{-xu} / int e^{-xu} over [0, 1] = 1/x - 1/(e^x - 1); exp_mean(-x) =
-// 1 - exp_mean(x).
-double exp_mean(double x) {
-  if (std::abs(x) < 1e-3)
-    return 0.5 - x / 12.0 + x * x * x / 720.0;
-  if (x < 0.0)
-    return 1.0 - exp_mean(-x);
-  const double e = std::exp(-x);
-  return 1.0 / x - e / (1.0 - e);
-}
-
-// d exp_mean / dx = 1/(4 sinh^2(x/2)) - 1/x^2.
-double exp_mean_derivative(double x) {
-  if (std::abs(x) < 1e-3)
-    return -1.0 / 12.0 + x * x / 240.0;
-  const double sh = std::sinh(0.5 * x);
-  return 0.25 / (sh * sh) - 1.0 / (x * x);
-}
-
-// exp_mean and its derivative from one exponential: for x > 0, e = e^{-x}, exp_mean = 1/x -
-// e/(1 - e), exp_mean' = e/(1 - e)^2 - 1/x^2; x < 0 by exp_mean(-x) = 1 - exp_mean(x).
+// exp_mean(x) = int u e^{-xu} / int e^{-xu} over [0, 1] = 1/x - 1/(e^x - 1), and its derivative,
+// from one exponential: for x > 0, e = e^{-x}, exp_mean = 1/x - e/(1 - e), exp_mean' = e/(1 -
+// e)^2 - 1/x^2; x < 0 by exp_mean(-x) = 1 - exp_mean(x).
 void exp_mean_and_derivative(double x, double& g, double& dg) {
   if (std::abs(x) < 1e-3) {
     g = 0.5 - x / 12.0 + x * x * x / 720.0;
@@ -136,6 +120,18 @@ void exp_mean_and_derivative(double x, double& g, double& dg) {
   const double gy = 1.0 / y - e / d;
   g = x > 0.0 ? gy : 1.0 - gy;
   dg = e / (d * d) - 1.0 / (y * y);
+}
+
+double exp_mean(double x) {
+  double g, dg;
+  exp_mean_and_derivative(x, g, dg);
+  return g;
+}
+
+double exp_mean_derivative(double x) {
+  double g, dg;
+  exp_mean_and_derivative(x, g, dg);
+  return dg;
 }
 
 // The x whose exp_mean is mu in (0, 1): Newton's method from 1/mu - 1/(1 - mu) (exact in both
@@ -798,42 +794,40 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     const bool inside = c.age + dt <= upper_[k];
     // The stiffness age at the step's start (the age without 3.3c).
     const double s0 = strain_age ? c.strain / p_.stiffness_strain_rate : c.age;
+    // The stiffness bin j and whether the step stays inside it (the age bin without 3.3c).
+    const std::size_t j = strain_age ? bin_of(s0) : k;
+    const bool inside_s = strain_age ? s0 + ds <= upper_[j] : inside;
     Factors local;
     const Factors* f = &local;
     const bool shareable = inside && rates_age_independent(k, perturbed);
-    std::size_t j_strain = 0;
     if (shareable && !unloads_in_strain) {
       if (!ready[k]) {
         shared[k] = factors_of(integrate_rates(c.age, c.age + dt, gd, perturbed, k));
         ready[k] = true;
       }
       f = &shared[k];
-    } else if (shareable && s0 + ds <= upper_[j_strain = bin_of(s0)]) {
+    } else {
       // 3.3d inside one stiffness bin j as well: the step's unloading is gamma_r U_j ds for
       // every such cohort, so the factors depend on (k, j) only. Cohorts come in age order, so
       // neighbours share the pair: the last one is kept.
-      if (k != last_k || j_strain != last_j) {
+      const bool by_pair = shareable && inside_s;
+      if (!by_pair || k != last_k || j != last_j) {
         RateIntegrals r = integrate_rates(c.age, c.age + dt, gd, perturbed, k);
-        const double U = p_.unloading_per_strain[j_strain];
-        r.stress += p_.stiffness_strain_rate * U * ds;
-        r.d_stress += U * dt;
-        last_factors = factors_of(r);
-        last_k = k;
-        last_j = j_strain;
+        if (unloads_in_strain) { // 3.3d: + gamma_r int U ds over the stiffness ages of the step
+          double U_end = 0.0;
+          r.stress += strain_unloading(s0, s0 + ds, &U_end);
+          r.d_stress += U_end * dt;
+        }
+        local = factors_of(r);
+        if (by_pair) {
+          last_factors = local;
+          last_k = k;
+          last_j = j;
+        }
       }
-      f = &last_factors;
-    } else {
-      RateIntegrals r = integrate_rates(c.age, c.age + dt, gd, perturbed, k);
-      if (unloads_in_strain) { // 3.3d: + gamma_r int U ds over the stiffness ages of the step
-        double U_end = 0.0;
-        r.stress += strain_unloading(s0, s0 + ds, &U_end);
-        r.d_stress += U_end * dt;
-      }
-      local = factors_of(r);
+      if (by_pair)
+        f = &last_factors;
     }
-    // The stiffness bin j and whether the step stays inside it (the age bin without 3.3c).
-    const std::size_t j = strain_age ? bin_of(s0) : k;
-    const bool inside_s = strain_age ? s0 + ds <= upper_[j] : inside;
     const Mat6& G = inside_s ? Gk[j] : mean_stiffness(Gk, s0, s0 + ds, j, scratch);
     // Pi / n = G : D - q gamma_dot_eq I in the cohort frame (I is frame-independent)
     const Vec6 stretching = local_stretching(c.R, D1);
@@ -856,8 +850,9 @@ void Law::step(State& s, const Mat3& L, double dt, bool perturbed, Mat6* tangent
     const double n0 = c.n;
     c.S = f->decay * S0 + (n0 * dt * f->psi) * mandel::mat(load);
     // Every contact decays alike and is loaded in proportion to its population, which has no
-    // first moment about the mean age: the stress moment only decays.
-    c.T *= f->decay;
+    // first moment about the mean age: the stress moment only decays. Kept only for the cuts.
+    if (p_.cut_at_edges)
+      c.T *= f->decay;
     c.n *= f->survive;
     const Mat3 R0 = c.R;
     c.R = QQ * R0;
@@ -982,7 +977,6 @@ std::size_t Law::cut_points(const Cohort& c, double dt, bool perturbed, double* 
   // Narrow cohorts (the newborn, the crossing parts) are stepped as one: their contacts are
   // within dt of the mean, whose crossing the step integrates exactly (mean_stiffness,
   // integrate_rates). The same relative tie as merge() keeps a cut off an end.
-  constexpr double tie = 1e-9;
   const double lo = c.age_lo, hi = c.age_hi, tol = tie * std::max(hi, dt);
   if (!(hi - lo > dt + tol))
     return 0;
@@ -1049,7 +1043,7 @@ void Law::cut_at_edges(State& s, double dt, double gd, bool perturbed) const {
     // at the young end: B = 0 (each part its share of S, no moment). As kappa -> 0 the profile
     // is linear, B = T / (n Var(a)), Var(a) = -w^2 exp_mean'(x). (kappa leaves out the strain
     // unloading of 3.3d, which varies along the cohort.)
-    const std::size_t k = bin_of(x.age_lo * (1.0 + 1e-9));
+    const std::size_t k = bin_of(x.age_lo * (1.0 + tie));
     const double kappa = k < p_.short_bins()
                              ? p_.stress_rate_at(k, gd) - p_.population_rate_at(k, gd)
                              : gd / p_.c_S_value() - gd / p_.c_s;
@@ -1082,16 +1076,15 @@ void Law::cut_at_edges(State& s, double dt, double gd, bool perturbed) const {
         fT = x.T / Eah;
     }
     // Strain along the cohort's ages: linear from its youngest to its oldest contact, shifted
-    // so that the parts' n-weighted mean is the cohort's.
+    // so that it is the cohort's mean strain at its mean age (the parts' ages average to it, so
+    // their n-weighted mean strain is the cohort's).
     const double ds_da = (x.strain_hi - x.strain_lo) / w;
+    const double shift = x.strain - (x.strain_lo + ds_da * (x.age - x.age_lo));
     auto strain_at = [&](double a) { return x.strain_lo + ds_da * (a - x.age_lo); };
-    double shift = 0.0, n_sum = 0.0;
-    Cohort parts[max_cuts + 1];
-    double upper = x.age_hi;
-    for (std::size_t j = 0; j <= m; ++j) { // oldest part first
-      const double lower = j < m ? cuts[j] : x.age_lo;
+    for (std::size_t j = m + 1; j-- > 0;) { // youngest part first, into the slots from the end
+      const double lower = j < m ? cuts[j] : x.age_lo, upper = j > 0 ? cuts[j - 1] : x.age_hi;
       const double u0 = (lower - x.age_lo) / w, u1 = (upper - x.age_lo) / w;
-      Cohort& q = parts[j];
+      Cohort& q = c[--out];
       q = x;
       const double f = exp_fraction(shape, u0, u1);
       const double xj = shape * (u1 - u0), wj = upper - lower;
@@ -1108,21 +1101,13 @@ void Law::cut_at_edges(State& s, double dt, double gd, bool perturbed) const {
       } else {
         // E_j[h] = (1 - E_j[e^{-kappa (a - age)}])/kappa; E_j[(a - age_j) h] = e^{-kappa (age_j -
         // age)} M_j'(kappa)/kappa.
-        const auto m = moments(lower, wj, xj, q.age, x.age);
-        q.S = f * (x.S + ((1.0 - m[0]) / kappa - Eh) * fT);
-        q.T = (f * m[1] / kappa) * fT;
+        const auto mj = moments(lower, wj, xj, q.age, x.age);
+        q.S = f * (x.S + ((1.0 - mj[0]) / kappa - Eh) * fT);
+        q.T = (f * mj[1] / kappa) * fT;
       }
-      q.strain_lo = strain_at(lower);
-      q.strain_hi = strain_at(upper);
-      q.strain = strain_at(q.age);
-      shift += q.n * q.strain;
-      n_sum += q.n;
-      upper = lower;
-    }
-    shift = n_sum > 0.0 ? x.strain - shift / n_sum : 0.0;
-    for (std::size_t j = m + 1; j-- > 0;) {
-      parts[j].strain += shift;
-      c[--out] = parts[j];
+      q.strain_lo = strain_at(lower) + shift;
+      q.strain_hi = strain_at(upper) + shift;
+      q.strain = strain_at(q.age) + shift;
     }
   }
 }
@@ -1135,15 +1120,18 @@ Mat6 Law::tangent(const State& s, const Mat3& L, double dt, bool perturbed) cons
 }
 
 void Law::merge(State& s, bool perturbed) const {
-  auto combine = [](Cohort& into, const Cohort& other) {
+  const bool moments = p_.cut_at_edges; // the stress moment T is kept only for the cuts
+  auto combine = [moments](Cohort& into, const Cohort& other) {
     const Mat3 S_into = into.spatial_stress(), S_other = other.spatial_stress();
     const Mat3 total = S_into + S_other;
     const double n = into.n + other.n;
     const double age =
         n > 0.0 ? (into.n * into.age + other.n * other.age) / n : 0.5 * (into.age + other.age);
     // The stress moments about the new mean age (parallel axes), spatial frame.
-    const Mat3 moment = into.R * into.T * into.R.transpose() + (into.age - age) * S_into +
-                        other.R * other.T * other.R.transpose() + (other.age - age) * S_other;
+    Mat3 moment = Mat3::Zero();
+    if (moments)
+      moment = into.R * into.T * into.R.transpose() + (into.age - age) * S_into +
+               other.R * other.T * other.R.transpose() + (other.age - age) * S_other;
     into.age = age;
     into.strain = n > 0.0 ? (into.n * into.strain + other.n * other.strain) / n
                           : 0.5 * (into.strain + other.strain);
@@ -1158,7 +1146,8 @@ void Law::merge(State& s, bool perturbed) const {
     into.age_lo = std::min(into.age_lo, other.age_lo);
     into.age_hi = std::max(into.age_hi, other.age_hi);
     into.S = into.R.transpose() * total * into.R;
-    into.T = into.R.transpose() * moment * into.R;
+    if (moments)
+      into.T = into.R.transpose() * moment * into.R;
   };
   // Exact merges: adjacent cohorts wholly inside one bin whose rates do not depend on age,
   // born in the same slot of half the bin's width (by mean birth time), so that which cohorts
@@ -1172,7 +1161,6 @@ void Law::merge(State& s, bool perturbed) const {
   // not inside the bin, a birth time on a slot boundary opens the next slot. So a relative
   // perturbation of the times below ~1e-10 cannot change a decision unless a value falls
   // within that perturbation of the tolerance band's edge.
-  constexpr double tie = 1e-9;
   auto slot = [&](const Cohort& x, std::size_t k) {
     if (k + 1 == p_.bins())
       return 0.0;
