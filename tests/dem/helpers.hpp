@@ -3,6 +3,7 @@
 
 #include "dem/simulation.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace enduring::dem::test {
@@ -24,6 +25,16 @@ inline System head_on_pair(double v, double gap) {
   s.add(Vec3(-1.0 - 0.5 * gap, 0, 0), Vec3(0.5 * v, 0, 0), Vec3::Zero(), 1.0, 1.0);
   s.add(Vec3(1.0 + 0.5 * gap, 0, 0), Vec3(-0.5 * v, 0, 0), Vec3::Zero(), 1.0, 1.0);
   return s;
+}
+
+/// The smallest surface gap between any two spheres (minimum image; negative: an overlap).
+inline double min_gap(const System& s) {
+  double gap = 1e300;
+  for (std::size_t i = 0; i < s.size(); ++i)
+    for (std::size_t j = i + 1; j < s.size(); ++j)
+      gap = std::min(gap, s.box.minimum_image(s.position[j] - s.position[i]).norm() - s.radius[i] -
+                              s.radius[j]);
+  return gap;
 }
 
 /// Overlap of particles 0 and 1.

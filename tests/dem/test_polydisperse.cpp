@@ -5,6 +5,7 @@
 #include "common/units.hpp"
 #include "dem/prepare.hpp"
 #include "dem/simulation.hpp"
+#include "helpers.hpp"
 
 #include <gtest/gtest.h>
 
@@ -30,14 +31,7 @@ Moments moments(const std::vector<double>& x) {
   return m;
 }
 
-double min_gap(const System& s) {
-  double gap = 1e300;
-  for (std::size_t i = 0; i < s.size(); ++i)
-    for (std::size_t j = i + 1; j < s.size(); ++j)
-      gap = std::min(gap, s.box.minimum_image(s.position[j] - s.position[i]).norm() - s.radius[i] -
-                              s.radius[j]);
-  return gap;
-}
+using test::min_gap;
 
 RadiusDistribution distribution(RadiusDistribution::Kind kind, double radius, double spread) {
   RadiusDistribution d;

@@ -2,20 +2,14 @@
 #include "common/error.hpp"
 #include "dem/prepare.hpp"
 #include "dem/simulation.hpp"
+#include "helpers.hpp"
 
 #include <gtest/gtest.h>
 
 namespace enduring::dem {
 namespace {
 
-double min_gap(const System& s) {
-  double gap = 1e300;
-  for (std::size_t i = 0; i < s.size(); ++i)
-    for (std::size_t j = i + 1; j < s.size(); ++j)
-      gap = std::min(gap, s.box.minimum_image(s.position[j] - s.position[i]).norm() - s.radius[i] -
-                              s.radius[j]);
-  return gap;
-}
+using test::min_gap;
 
 TEST(Preparation, FccLatticeAtVolumeFraction) {
   const System s = fcc_lattice(5, 0.6);
