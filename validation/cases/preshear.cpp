@@ -57,12 +57,6 @@ Preshear shared_preshear(const CaseContext& ctx) {
   if (times.empty() || !std::is_sorted(times.begin(), times.end()))
     throw std::runtime_error(prm.string() + ": Output/State times must list increasing times");
   Preshear p;
-  // Replicas (MPI ranks, oversubscribed beyond the cores like the branched runs): four in
-  // both tiers, two states each, so that the eight branches come from four independent
-  // trajectories (docs/validation.md, "The paper tier, third run": with two replicas of four
-  // states the jackknife over branches mixed correlated states, and case 10 lacked the power
-  // that four gave it). The quick tier's pre-shear costs the same as with two replicas to 105.
-  p.replicas = 4;
   // One run per tier, cached and locked like the other shared runs (support.hpp).
   p.run_file = shared_dem_run(ctx, "preshear_" + tier, prm, p.replicas).file;
   p.duration = times.back();

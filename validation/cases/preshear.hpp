@@ -35,7 +35,11 @@ struct Preshear {
   std::vector<std::string> states; ///< the branches' state files, in branch order
   double duration = 0.0;           ///< time sheared by each replica (its last state time)
   double rate = 0.0;               ///< its shear rate
-  int replicas = 2;                ///< independent trajectories (MPI ranks): 2 quick, 4 paper
+  /// Independent trajectories (MPI ranks, oversubscribed beyond the cores like the branched
+  /// runs), two states each in both tiers, so that the eight branches come from four
+  /// trajectories (docs/validation.md, "The paper tier, third run": with two replicas of four
+  /// states the jackknife over branches mixed correlated states, and case 10 lacked power).
+  int replicas = 4;
   int size() const { return int(branches.size()); } ///< the number of branches
 };
 
