@@ -119,7 +119,7 @@ struct Parameters {
   bool tension_clamp = true; ///< project each cohort's stress onto the compressive cone
   /// Cut cohorts at the age-bin edges before each step (docs/theory.md 3.7): no merge-cycle
   /// stiffness swing and exact steady populations, at about 3x the cost of a step in steady
-  /// shear (12 against 3.9 us). Off by default.
+  /// shear (10.7 against 3.8 us). Off by default.
   bool cut_at_edges = false;
   std::size_t max_cohorts = 64; ///< capacity of the state (reserved once)
 
@@ -207,7 +207,8 @@ struct Cohort {
   Mat3 S = Mat3::Zero();  ///< stress in the cohort frame
   /// The first moment of the stress over its contacts' ages about the mean age, sum_c (a_c -
   /// age) S_c, cohort frame: how the stress per contact varies along the cohort, for cutting
-  /// it at bin edges (docs/theory.md 3.7). 0 for a cohort of one age.
+  /// it at bin edges (docs/theory.md 3.7). 0 for a cohort of one age, and kept only with the cuts
+  /// (Parameters::cut_at_edges).
   Mat3 T = Mat3::Zero();
   Mat3 R = Mat3::Identity(); ///< cohort frame: columns = its flow, vorticity, gradient axes
   Mat3 spatial_stress() const { return R * S * R.transpose(); }
