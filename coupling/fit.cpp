@@ -582,16 +582,41 @@ std::vector<Mat3> onset_rays() {
   return rays;
 }
 
-/// Least squares on the given columns only (the rest 0).
+/// The null space of the rows `rows` of G restricted to the columns cols (an orthonormal basis,
+/// cols.size() x (cols.size() - rank); the identity without rows).
+Eigen::MatrixXd null_space_on(const Eigen::MatrixXd& G, const std::vector<int>& rows,
+                              const std::vector<int>& cols) {
+  const long n = long(cols.size());
+  if (rows.empty() || n == 0)
+    return Eigen::MatrixXd::Identity(n, n);
+  Eigen::MatrixXd Geq(long(rows.size()), n);
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    for (std::size_t j = 0; j < cols.size(); ++j)
+      Geq(long(i), long(j)) = G(rows[i], cols[j]);
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(Geq, Eigen::ComputeFullV);
+  svd.setThreshold(1e-12);
+  return svd.matrixV().rightCols(n - svd.rank());
+}
+
+/// Least squares on the given columns only (the rest 0), with the rows `equal` of G held as
+/// equalities G_i x = 0 (the flow-curve constraints that bind, docs/theory.md 10.7).
 Eigen::VectorXd solve_on(const Eigen::MatrixXd& A, const Eigen::VectorXd& b,
-                         const std::vector<int>& cols) {
+                         const std::vector<int>& cols, const Eigen::MatrixXd* G = nullptr,
+                         const std::vector<int>& equal = {}) {
   Eigen::VectorXd x = Eigen::VectorXd::Zero(A.cols());
   if (cols.empty())
     return x;
   Eigen::MatrixXd Ap(A.rows(), long(cols.size()));
   for (std::size_t i = 0; i < cols.size(); ++i)
     Ap.col(long(i)) = A.col(cols[i]);
-  const Eigen::VectorXd z = Ap.colPivHouseholderQr().solve(b);
+  Eigen::VectorXd z;
+  if (G && !equal.empty()) {
+    const Eigen::MatrixXd Z = null_space_on(*G, equal, cols);
+    z = Eigen::VectorXd::Zero(long(cols.size()));
+    if (Z.cols() > 0)
+      z = Z * (Ap * Z).colPivHouseholderQr().solve(b);
+  } else
+    z = Ap.colPivHouseholderQr().solve(b);
   for (std::size_t i = 0; i < cols.size(); ++i)
     x(cols[i]) = z(long(i));
   return x;
@@ -719,6 +744,103 @@ Eigen::VectorXd nnls(const Eigen::MatrixXd& A, const Eigen::VectorXd& b) {
   for (long j = 0; j < n; ++j)
     x(j) = scale(j) > 0.0 ? std::max(0.0, x(j)) / scale(j) : 0.0;
   return x;
+}
+
+ConstrainedSolution nnls_constrained(const Eigen::MatrixXd& A, const Eigen::VectorXd& b,
+                                     const Eigen::MatrixXd& G) {
+  // The NNLS solution when it already satisfies G x >= 0; otherwise a primal active-set method
+  // for the convex quadratic program (Nocedal & Wright, Numerical Optimization, Alg. 16.3) from
+  // the feasible vertex x = 0 with every bound in the working set W: solve the least squares
+  // problem with W's constraints held as equalities, step to it or to the first constraint it
+  // would violate (added to W); at the equality optimum, drop the constraint with the most
+  // negative multiplier, or stop when none is. Lawson & Hanson's NNLS is its special case G = 0.
+  ConstrainedSolution s;
+  s.x = nnls(A, b);
+  if (G.rows() == 0)
+    return s;
+  const Eigen::VectorXd g0 = G * s.x;
+  bool satisfied = true;
+  for (long i = 0; i < G.rows(); ++i)
+    satisfied = satisfied && g0(i) >= -1e-12 * (G.row(i).cwiseAbs() * s.x.cwiseAbs()).sum();
+  if (satisfied)
+    return s;
+  // Scaled variables y_j = |A_j| x_j (zero columns stay at 0); ||A x - b||^2 = ||R y - c||^2 +
+  // const with A D^-1 = Q R (R need not be invertible: nothing is solved with it alone).
+  const long n = A.cols(), g = G.rows(), rows = A.rows();
+  Eigen::VectorXd scale(n);
+  Eigen::MatrixXd As = A;
+  for (long j = 0; j < n; ++j) {
+    scale(j) = A.col(j).norm();
+    if (scale(j) > 0.0)
+      As.col(j) /= scale(j);
+  }
+  Eigen::MatrixXd R = As, C = Eigen::MatrixXd::Zero(n + g, n);
+  Eigen::VectorXd c = b;
+  if (rows > n) {
+    const Eigen::HouseholderQR<Eigen::MatrixXd> qr(As);
+    R = qr.matrixQR().topRows(n).triangularView<Eigen::Upper>();
+    c = (qr.householderQ().transpose() * b).head(n);
+  }
+  C.topRows(n).setIdentity();
+  for (long j = 0; j < n; ++j)
+    if (scale(j) > 0.0)
+      C.block(n, j, g, 1) = G.col(j) / scale(j);
+  std::vector<int> all(static_cast<std::size_t>(n));
+  for (long j = 0; j < n; ++j)
+    all[std::size_t(j)] = int(j);
+  std::vector<int> W = all; // the bounds: y = 0 is their vertex
+  std::vector<bool> in_W(std::size_t(n + g), false);
+  for (int j : W)
+    in_W[std::size_t(j)] = true;
+  Eigen::VectorXd y = Eigen::VectorXd::Zero(n);
+  const double tol = 1e-11 * std::max(1.0, (R.transpose() * c).norm());
+  for (int it = 0; it < 20 * int(n + g) + 50; ++it) {
+    const Eigen::MatrixXd Z = null_space_on(C, W, all);
+    Eigen::VectorXd p = Eigen::VectorXd::Zero(n);
+    if (Z.cols() > 0)
+      p = Z * (R * Z).colPivHouseholderQr().solve(Eigen::VectorXd(c - R * y));
+    if (p.norm() <= 1e-13 * (1.0 + y.norm())) {
+      // Multipliers: R^T (R y - c) = C_W^T lambda.
+      Eigen::MatrixXd CW(long(W.size()), n);
+      for (std::size_t a = 0; a < W.size(); ++a)
+        CW.row(long(a)) = C.row(W[a]);
+      const Eigen::VectorXd grad = R.transpose() * (R * y - c);
+      const Eigen::VectorXd lambda = CW.transpose().colPivHouseholderQr().solve(grad);
+      long worst = -1;
+      for (std::size_t a = 0; a < W.size(); ++a) {
+        const bool fixed = W[a] < n && !(scale(W[a]) > 0.0); // a zero column stays at 0
+        if (!fixed && lambda(long(a)) < -tol && (worst < 0 || lambda(long(a)) < lambda(worst)))
+          worst = long(a);
+      }
+      if (worst < 0)
+        break;
+      in_W[std::size_t(W[std::size_t(worst)])] = false;
+      W.erase(W.begin() + worst);
+      continue;
+    }
+    double alpha = 1.0;
+    int block = -1;
+    const Eigen::VectorXd Cp = C * p, Cy = C * y;
+    for (long i = 0; i < n + g; ++i)
+      if (!in_W[std::size_t(i)] && Cp(i) < -1e-14 * (C.row(i).cwiseAbs() * p.cwiseAbs()).sum()) {
+        const double t = std::max(0.0, -Cy(i) / Cp(i));
+        if (t < alpha) {
+          alpha = t;
+          block = int(i);
+        }
+      }
+    y += alpha * p;
+    if (block >= 0) {
+      W.push_back(block);
+      in_W[std::size_t(block)] = true;
+    }
+  }
+  for (long j = 0; j < n; ++j)
+    s.x(j) = scale(j) > 0.0 ? std::max(0.0, y(j)) / scale(j) : 0.0;
+  for (long i = 0; i < g; ++i)
+    if (in_W[std::size_t(n + i)])
+      s.active.push_back(int(i));
+  return s;
 }
 
 CalibrationRun forward_run(const Parameters& p, double shear_rate,
@@ -1229,6 +1351,8 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   c.fit_stress_weissenberg = o.fit_stress_weissenberg;
   c.fit_pressure = o.fit_pressure;
   c.c_p_source = o.c_p_source;
+  c.monotone_flow_curve = o.monotone_flow_curve;
+  c.flow_curve_min_slope = o.flow_curve_min_slope;
   c.onset_rays = onset_rays();
   c.confidence = o.confidence;
   for (const auto& r : runs) {
@@ -1681,17 +1805,65 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   const long per = o.fit_loss_modulus ? 2 : 1;
   const long ms = long(data.rows.size()), m2 = ms + per * long(no);
   std::vector<SteadyCache> caches; // per run: the bin integrals of the last rates
-  auto design = [&](const Eigen::VectorXd& th, Eigen::MatrixXd& A, Eigen::VectorXd& b) {
+  // The flow curve held non-decreasing (docs/theory.md 10.7): sigma_xz at the report's flow-curve
+  // rates is linear in the stage-2 linear parameters, so each consecutive pair is one linear
+  // inequality, sigma(r_{i+1}) - (r_{i+1}/r_i)^s sigma(r_i) >= 0.
+  const double fastest_run = *std::max_element(c.shear_rates.begin(), c.shear_rates.end());
+  const std::vector<double> flow_rates =
+      log_rates(std::max(o.flow_curve_from, o.shear_rate_min),
+                std::max(o.flow_curve_factor * fastest_run, 2.0 * o.flow_curve_from),
+                o.flow_curve_per_decade);
+  const long nflow = o.monotone_flow_curve ? long(flow_rates.size()) : 0;
+  std::vector<SteadyCache> flow_caches; // per flow-curve rate
+  const int xz = 4;                     // the Mandel component sqrt2 S_xz
+  auto design = [&](const Eigen::VectorXd& th, Eigen::MatrixXd& A, Eigen::VectorXd& b,
+                    Eigen::MatrixXd* Gf = nullptr) {
     const Parameters q = c.parameters_of(th);
     A.resize(m2, long(nlin));
     b.resize(m2);
     // The stiffness columns at a rate: (1 - w) for the slow node's scales, w for the fast one's.
-    auto stiffness_block = [&](long row, double rate, const Eigen::RowVectorXd& basis) {
+    auto stiffness_into = [&](Eigen::MatrixXd& M, long row, double rate,
+                              const Eigen::RowVectorXd& basis) {
       const double w = q.stiffness_weight(std::hypot(rate, q.shear_rate_min));
-      A.block(row, 0, 1, long(K)) = (1.0 - w) * basis;
+      M.block(row, 0, 1, long(K)) = (1.0 - w) * basis;
       if (nfast > 0)
-        A.block(row, fast_col, 1, long(K)) = w * basis;
+        M.block(row, fast_col, 1, long(K)) = w * basis;
     };
+    auto stiffness_block = [&](long row, double rate, const Eigen::RowVectorXd& basis) {
+      stiffness_into(A, row, rate, basis);
+    };
+    if (Gf) {
+      // Rows: sigma_xz (the sum over bins) at each flow-curve rate; then the differences.
+      Eigen::MatrixXd F = Eigen::MatrixXd::Zero(nflow, long(nlin));
+      for (long f = 0; f < nflow; ++f) {
+        const SteadyInputs in = inputs_of(q, flow_rates[std::size_t(f)], &c.unit_stiffness);
+        if (flow_caches.size() < std::size_t(nflow))
+          flow_caches.emplace_back(in);
+        const SteadyBasis B = flow_caches[std::size_t(f)].basis(in);
+        const double fac = mandel_factor(xz);
+        Eigen::RowVectorXd scale = Eigen::RowVectorXd::Zero(long(K));
+        for (std::size_t k = 0; k < K; ++k) {
+          const long mr = 6 * long(k) + xz;
+          scale += fac * B.scale.row(mr);
+          if (o.fit_pressure)
+            F.block(f, long(K), 1, long(K)) += fac * B.pressure.row(mr);
+          F.block(f, long(2 * K), 1, long(nray)) += fac * B.onset.row(mr) * ray_vecs;
+          if (o.fit_viscosity)
+            F(f, visc_col) += fac * B.viscous(mr);
+        }
+        Eigen::MatrixXd row = Eigen::MatrixXd::Zero(1, long(nlin));
+        stiffness_into(row, 0, flow_rates[std::size_t(f)], scale);
+        F.block(f, 0, 1, long(K)) = row.block(0, 0, 1, long(K));
+        if (nfast > 0)
+          F.block(f, fast_col, 1, long(K)) = row.block(0, fast_col, 1, long(K));
+      }
+      Gf->resize(std::max(0L, nflow - 1), long(nlin));
+      for (long f = 0; f + 1 < nflow; ++f)
+        Gf->row(f) =
+            F.row(f + 1) - std::pow(flow_rates[std::size_t(f + 1)] / flow_rates[std::size_t(f)],
+                                    o.flow_curve_min_slope) *
+                               F.row(f);
+    }
     for (std::size_t j = 0; j < no; ++j) {
       const OscillationRun& x = o.oscillations[j];
       const Eigen::VectorXcd g = modulus_basis(q, c.unit_stiffness, x.reference_rate, x.period);
@@ -1783,14 +1955,17 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     return th;
   };
   struct Projection {
-    Eigen::MatrixXd A;
+    Eigen::MatrixXd A, G;
     Eigen::VectorXd b, x, r;
+    std::vector<int> active; ///< the rows of G that bind
     double chi2 = 0.0;
   };
   auto project = [&](const Eigen::VectorXd& th) {
     Projection P;
-    design(th, P.A, P.b);
-    P.x = nnls(P.A, P.b);
+    design(th, P.A, P.b, &P.G);
+    ConstrainedSolution s = nnls_constrained(P.A, P.b, P.G);
+    P.x = std::move(s.x);
+    P.active = std::move(s.active);
     P.r = P.A * P.x - P.b;
     P.chi2 = P.r.squaredNorm();
     return P;
@@ -1828,16 +2003,17 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
       // The residual of the active set's unconstrained solution, the baseline of the differences:
       // NNLS's own solution differs from it by round-off (its columns are scaled), which over a
       // step of 1e-12 of a rate at its bound 0 would be a derivative of ~1e-3 per row.
-      const Eigen::VectorXd r_active = cur.A * solve_on(cur.A, cur.b, active) - cur.b;
+      const Eigen::VectorXd r_active =
+          cur.A * solve_on(cur.A, cur.b, active, &cur.G, cur.active) - cur.b;
       Eigen::MatrixXd Jq(m2, nf);
       for (long i = 0; i < nf; ++i) {
         const double h = 1e-6 * std::max(v(i), 1e-6 * scale(i));
         Eigen::VectorXd w = v;
         w(i) += h;
-        Eigen::MatrixXd Ai;
+        Eigen::MatrixXd Ai, Gi;
         Eigen::VectorXd bi;
-        design(with_q(w), Ai, bi);
-        Jq.col(i) = (Ai * solve_on(Ai, bi, active) - bi - r_active) / h;
+        design(with_q(w), Ai, bi, cur.active.empty() ? nullptr : &Gi);
+        Jq.col(i) = (Ai * solve_on(Ai, bi, active, &Gi, cur.active) - bi - r_active) / h;
       }
       const Eigen::VectorXd grad = Jq.transpose() * cur.r;
       // Variables at their bound with the gradient pushing outwards stay there this iteration.
@@ -1892,6 +2068,8 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
     if (v(i) <= lower(i) || v(i) >= upper(i)) // at a bound
       c.at_bound[n1 + qfree[std::size_t(i)]] = true;
   cur = project(theta);
+  for (int i : cur.active)
+    c.flow_binding.push_back(flow_rates[std::size_t(i + 1)]);
   const Eigen::VectorXd& x2 = cur.x;
   const Eigen::MatrixXd& A = cur.A;
   std::vector<int> free;
@@ -1912,23 +2090,46 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   const std::size_t nqf = p2.size();
   for (int j : free)
     p2.push_back(long(lin) + j);
-  Eigen::MatrixXd J2(m2, long(p2.size()));
+  // The joint Jacobian in all of p2 first (rates by central differences, the linear parameters
+  // by their columns), and the binding flow-curve constraints' Jacobian H, G_i(q) x = 0
+  // linearized in (rates, free linear parameters).
+  const long np2 = long(p2.size()), nact = long(cur.active.size());
+  Eigen::MatrixXd Jfull(m2, np2), H = Eigen::MatrixXd::Zero(nact, np2);
   for (std::size_t i = 0; i < nqf; ++i) {
     const double v = theta(p2[i]), h = 1e-5 * v;
     Eigen::VectorXd tp = theta, tm = theta;
     tp(p2[i]) += h;
     tm(p2[i]) -= h;
-    Eigen::MatrixXd Ap, Am;
+    Eigen::MatrixXd Ap, Am, Gp, Gm;
     Eigen::VectorXd bp, bm;
-    design(tp, Ap, bp);
-    design(tm, Am, bm);
-    J2.col(long(i)) = (Ap - Am) * x2 / (2.0 * h);
+    design(tp, Ap, bp, nact > 0 ? &Gp : nullptr);
+    design(tm, Am, bm, nact > 0 ? &Gm : nullptr);
+    Jfull.col(long(i)) = (Ap - Am) * x2 / (2.0 * h);
+    for (long a = 0; a < nact; ++a)
+      H(a, long(i)) =
+          (Gp.row(cur.active[std::size_t(a)]) - Gm.row(cur.active[std::size_t(a)])).dot(x2) /
+          (2.0 * h);
   }
-  for (std::size_t i = nqf; i < p2.size(); ++i)
-    J2.col(long(i)) = A.col(p2[i] - long(lin));
+  for (std::size_t i = 0; i < free.size(); ++i) {
+    Jfull.col(long(nqf + i)) = A.col(free[i]);
+    for (long a = 0; a < nact; ++a)
+      H(a, long(nqf + i)) = cur.G(cur.active[std::size_t(a)], free[i]);
+  }
+  // The binding constraints hold the parameters on the null space of H: p = p* + T y
+  // (docs/theory.md 10.7); the covariance is that of y mapped back. Without them T = I.
+  Eigen::MatrixXd T = Eigen::MatrixXd::Identity(np2, np2);
+  if (nact > 0) {
+    std::vector<int> rows(static_cast<std::size_t>(nact)), all(static_cast<std::size_t>(np2));
+    for (long a = 0; a < nact; ++a)
+      rows[std::size_t(a)] = int(a);
+    for (long i = 0; i < np2; ++i)
+      all[std::size_t(i)] = int(i);
+    T = null_space_on(H, rows, all);
+  }
+  const Eigen::MatrixXd J2 = Jfull * T;
   Residual res2{"stress spectrum S_k, 6 components per bin and run"};
   res2.points = std::size_t(ms);
-  res2.parameters = p2.size();
+  res2.parameters = std::size_t(J2.cols());
   res2.chi2 = cur.r.head(ms).squaredNorm();
   Residual res_osc{"oscillatory moduli G', G'' (stage 2, shares its parameters)"};
   Residual res_loss{"oscillatory loss modulus G'' (check, not fitted)"};
@@ -1937,13 +2138,13 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   res_osc.chi2 = cur.r.tail(per * long(no)).squaredNorm();
   if (per == 1)
     res_osc.quantity = "oscillatory storage modulus G' (stage 2, shares its parameters)";
-  const long dof2 = m2 - long(p2.size());
+  const long dof2 = m2 - long(J2.cols());
   const double birge2 = dof2 > 0 ? std::max(1.0, cur.chi2 / double(dof2)) : 1.0;
   // (J^T J)^-1 J^T: the linear response of the stage-2 parameters to the residual.
   Eigen::MatrixXd response = Eigen::MatrixXd::Zero(long(p2.size()), m2);
   Eigen::MatrixXd C2 = Eigen::MatrixXd::Zero(long(n2), long(n2));
-  if (!p2.empty()) {
-    Eigen::VectorXd colscale(long(p2.size()));
+  if (J2.cols() > 0) {
+    Eigen::VectorXd colscale(J2.cols());
     Eigen::MatrixXd Js = J2;
     for (long i = 0; i < Js.cols(); ++i) {
       colscale(i) = Js.col(i).norm() > 0.0 ? Js.col(i).norm() : 1.0;
@@ -1962,9 +2163,10 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
       ev(i) = 1.0 / std::max(ev(i), floor);
     }
     const Eigen::MatrixXd inv = es.eigenvectors() * ev.asDiagonal() * es.eigenvectors().transpose();
-    const Eigen::MatrixXd Cs =
+    const Eigen::MatrixXd Cy =
         colscale.cwiseInverse().asDiagonal() * inv * colscale.cwiseInverse().asDiagonal();
-    response = Cs * J2.transpose();
+    const Eigen::MatrixXd Cs = T * Cy * T.transpose();
+    response = T * Cy * J2.transpose();
     for (std::size_t a = 0; a < p2.size(); ++a)
       for (std::size_t bb = 0; bb < p2.size(); ++bb)
         C2(p2[a] - long(n1), p2[bb] - long(n1)) = Cs(long(a), long(bb)) * birge2;
@@ -2251,6 +2453,18 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
         << show(f.shear.back(), 4) << ", largest fall " << show(100.0 * f.shear_drop, 3)
         << "%; pressure " << show(f.pressure.front(), 4) << " to " << show(f.pressure.back(), 4)
         << ", largest fall " << show(100.0 * f.pressure_drop, 3) << "%\n";
+    if (o.monotone_flow_curve) {
+      rep << "  flow curve held non-decreasing (d ln sigma_xz / d ln gamma_dot >= "
+          << show(o.flow_curve_min_slope, 3) << " at those rates): ";
+      if (c.flow_binding.empty())
+        rep << "no constraint binds\n";
+      else {
+        rep << c.flow_binding.size() << " constraints bind, at gamma_dot =";
+        for (double r : c.flow_binding)
+          rep << " " << show(r, 3);
+        rep << "\n";
+      }
+    }
   }
   rep << "  contact viscosity eta = " << show(p.viscosity, 5) << " +- "
       << show(c.viscosity_error, 3)
@@ -2547,6 +2761,16 @@ std::string calibrated_prm(const Calibration& c) {
   head
       << "# Uncertainties: standard errors propagated from the run files' standard errors, in the\n"
       << "# comment after each fitted entry. Residuals and noise-limited bins: the fit report.\n";
+  if (c.monotone_flow_curve && !c.flow.rate.empty()) {
+    head << "# Steady flow curve held non-decreasing (d ln sigma_xz / d ln gamma_dot >= "
+         << show(c.flow_curve_min_slope, 3) << ") at " << c.flow.rate.size() << " rates on ["
+         << show(c.flow.rate.front(), 3) << ", " << show(c.flow.rate.back(), 3)
+         << "] (docs/theory.md 10.7); ";
+    if (c.flow_binding.empty())
+      head << "no constraint binds.\n";
+    else
+      head << c.flow_binding.size() << " bind, at gamma_dot = " << list(c.flow_binding) << ".\n";
+  }
   return head.str() + text;
 }
 

@@ -174,9 +174,16 @@ struct CalibrationOptions {
   bool quasistatic_formation = true;
   /// The rates of the fitted law's steady flow curve in the report (docs/theory.md 10.7):
   /// [max(flow_curve_from, gamma_dot_min), flow_curve_factor x the largest calibrated rate],
-  /// flow_curve_per_decade log-spaced rates. A diagnostic: nothing is constrained by it.
+  /// flow_curve_per_decade log-spaced rates.
   double flow_curve_from = 1e-4, flow_curve_factor = 2.0;
   int flow_curve_per_decade = 8;
+  /// The steady flow curve held non-decreasing at those rates (docs/theory.md 10.7): stage 2
+  /// solves its linear parameters under sigma_xz(r_{i+1}) >= (r_{i+1}/r_i)^s sigma_xz(r_i),
+  /// s = flow_curve_min_slope (a floor on d ln sigma_xz / d ln gamma_dot), with
+  /// nnls_constrained. A falling flow curve makes a Couette cell ill-posed: its shear band
+  /// localizes to the mesh. false: unconstrained (the curve is only reported).
+  bool monotone_flow_curve = false;
+  double flow_curve_min_slope = 0.0;
 };
 
 /// The steady flow curve of a law at a set of rates: sigma_xz and pressure (closed form).
@@ -283,6 +290,11 @@ struct Calibration {
   /// The fitted law's steady flow curve on CalibrationOptions' flow-curve rates (a check: it
   /// falls with the rate somewhere when min_shear_slope < 0, docs/theory.md 10.7).
   FlowCurve flow;
+  /// CalibrationOptions::monotone_flow_curve and flow_curve_min_slope, and the rates r_{i+1}
+  /// whose constraint binds.
+  bool monotone_flow_curve = false;
+  double flow_curve_min_slope = 0.0;
+  std::vector<double> flow_binding;
 
   /// The law's parameters for a parameter vector (the structure of this calibration; not
   /// validated, so that finite-difference neighbours of theta can be evaluated).
@@ -327,6 +339,17 @@ Prediction predict(const Calibration& c, double shear_rate);
 
 /// min ||A x - b|| subject to x >= 0 (Lawson & Hanson's active-set method, docs/theory.md).
 Eigen::VectorXd nnls(const Eigen::MatrixXd& A, const Eigen::VectorXd& b);
+
+/// min ||A x - b|| subject to x >= 0 and G x >= 0: nnls's solution when it satisfies G x >= 0,
+/// else a primal active-set method from x = 0 (which must be feasible, as it is for these
+/// homogeneous constraints). active: the rows of G in the final working set (empty when nnls's
+/// solution is returned unchanged).
+struct ConstrainedSolution {
+  Eigen::VectorXd x;
+  std::vector<int> active;
+};
+ConstrainedSolution nnls_constrained(const Eigen::MatrixXd& A, const Eigen::VectorXd& b,
+                                     const Eigen::MatrixXd& G);
 
 /// A measured run without noise: what a DEM run at this shear rate would give if the law were
 /// exact (the forward model of the calibration; tests and the report use it). unloading: the

@@ -26,7 +26,10 @@
 // bins at the geometric mean of the runs' rates or at RATE, docs/theory.md 3.3c),
 // --unloading-age time|strain (default time: the unloading slopes u1_k in gamma_dot_eq per age
 // bin; strain: an unloading per unit strain U_j per stiffness bin, with --stiffness-age strain or
-// RATE, docs/theory.md 3.3d), --quiet.
+// RATE, docs/theory.md 3.3d), --flow-curve monotone|free (default monotone: the steady flow
+// curve held non-decreasing over the reported rates, docs/theory.md 10.7),
+// --flow-curve-min-slope S (the floor on d ln sigma_xz / d ln gamma_dot there, default 0),
+// --quiet.
 #include "common/error.hpp"
 #include "common/hdf5.hpp"
 #include "coupling/fit.hpp"
@@ -62,7 +65,8 @@ int fit_main(const std::vector<std::string>& args) {
     bool c_p_given = false, c_f_given = false;
     std::string output;
     CalibrationOptions o;
-    o.fit_viscosity = true; // the contact dashpots (theory.md 3.3a) unless --viscosity none
+    o.fit_viscosity = true;       // the contact dashpots (theory.md 3.3a) unless --viscosity none
+    o.monotone_flow_curve = true; // a law a Couette cell can use (theory.md 10.7)
     bool loss_given = false;
     bool quiet = false;
     for (std::size_t i = 0; i < args.size(); ++i) {
@@ -134,6 +138,12 @@ int fit_main(const std::vector<std::string>& args) {
         o.short_rate_slopes = either("linear", "constant");
       } else if (a == "--slope-limit") {
         o.slope_limit_at_fastest = either("fastest", "none");
+      } else if (a == "--flow-curve") {
+        o.monotone_flow_curve = either("monotone", "free");
+      } else if (a == "--flow-curve-min-slope") {
+        o.flow_curve_min_slope = number(a, value());
+        if (!(o.flow_curve_min_slope >= 0.0 && o.flow_curve_min_slope < 1.0))
+          throw InputError(a, args[i], "a slope d ln sigma_xz / d ln gamma_dot in [0, 1)");
       } else if (a == "--run-scatter") {
         const std::string v = value();
         if (v == "replicates")

@@ -314,6 +314,70 @@ TEST(Nnls, SolvesAKnownBoundConstrainedProblem) {
   EXPECT_LT((nnls(A, A * y) - y).norm(), 1e-12);
 }
 
+TEST(Nnls, WithLinearInequalitiesMatchesTheBestFeasibleActiveSet) {
+  // min ||A x - b|| with x >= 0 and G x >= 0 (homogeneous, as the flow-curve constraints of the
+  // calibration are): against brute force over every set of constraints held as equalities (the
+  // optimum of a convex problem is the best feasible one of these). Random problems, a fixed
+  // seed; every fourth with a repeated column (rank-deficient A, regularized by 1e-7).
+  std::mt19937 rng(7);
+  std::normal_distribution<double> N01;
+  int constrained = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    const long m = 10, n = 5, g = 4;
+    Eigen::MatrixXd A(m, n), G(g, n);
+    Eigen::VectorXd b(m);
+    for (long i = 0; i < m; ++i) {
+      b(i) = 2.0 * N01(rng);
+      for (long j = 0; j < n; ++j)
+        A(i, j) = N01(rng);
+    }
+    if (trial % 4 == 3)
+      A.col(4) = A.col(1);
+    for (long i = 0; i < g; ++i) // x_{i+1} >= (1 + c) x_i, c random: a "rising" curve
+      G.row(i) = Eigen::RowVectorXd::Zero(n);
+    for (long i = 0; i < g; ++i) {
+      G(i, i + 1) = 1.0;
+      G(i, i) = -(1.0 + 0.3 * std::abs(N01(rng)));
+    }
+    Eigen::MatrixXd C(n + g, n);
+    C << Eigen::MatrixXd::Identity(n, n), G;
+    double best = std::numeric_limits<double>::infinity();
+    for (unsigned mask = 0; mask < (1u << (n + g)); ++mask) {
+      std::vector<long> rows;
+      for (long i = 0; i < n + g; ++i)
+        if (mask & (1u << i))
+          rows.push_back(i);
+      Eigen::MatrixXd Ceq(long(rows.size()), n);
+      for (std::size_t i = 0; i < rows.size(); ++i)
+        Ceq.row(long(i)) = C.row(rows[i]);
+      Eigen::MatrixXd Z = Eigen::MatrixXd::Identity(n, n);
+      if (!rows.empty()) {
+        const Eigen::JacobiSVD<Eigen::MatrixXd> svd(Ceq, Eigen::ComputeFullV);
+        const long rank = svd.rank();
+        Z = svd.matrixV().rightCols(n - rank);
+      }
+      Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
+      if (Z.cols() > 0)
+        x = Z * (A * Z).completeOrthogonalDecomposition().solve(b);
+      if (((C * x).array() >= -1e-10).all())
+        best = std::min(best, (A * x - b).squaredNorm());
+    }
+    const ConstrainedSolution s = nnls_constrained(A, b, G);
+    const Eigen::VectorXd& x = s.x;
+    ASSERT_TRUE((x.array() >= 0.0).all());
+    EXPECT_TRUE(((G * x).array() >= -1e-9 * (1.0 + x.norm())).all()) << "trial " << trial;
+    // The regularization moves the optimum by ~1e-14 relative; round-off through R^-1 more.
+    EXPECT_NEAR((A * x - b).squaredNorm(), best, 1e-8 * (1.0 + best)) << "trial " << trial;
+    const Eigen::VectorXd plain = nnls(A, b);
+    if (((G * plain).array() >= 0.0).all()) { // then it is the NNLS solution itself
+      EXPECT_EQ((x - plain).norm(), 0.0);
+    } else
+      ++constrained;
+  }
+  // The test means something only if NNLS alone violates the inequalities in many trials.
+  EXPECT_GE(constrained, 10);
+}
+
 namespace {
 
 /// Exact data of a law at gd = 0.5, 1, 2 with the errors of the noisy copies (the round trips').
@@ -776,6 +840,50 @@ TEST(FlowCurve, QuasiStaticFormationKeepsTheLongAgePopulationBounded) {
                 gd, qs, pl, pl / plain_q, std::pow(eq / eq_q, -0.2));
     EXPECT_NEAR(qs, at_q, 1e-9 * at_q) << gd;
     EXPECT_NEAR(pl / plain_q, std::pow(eq / eq_q, -0.2), 1e-9 * pl / plain_q) << gd;
+  }
+}
+
+TEST(FlowCurve, TheMonotoneConstraintHoldsAFallingFlowCurveUp) {
+  // docs/theory.md 10.7: with the power law extrapolated below the slowest run (0.5) and
+  // beta = 0.8, the exact law's long-age stress grows as gd^-0.2 as gd -> 0, so its flow curve
+  // falls over [1e-4, 0.5] (8.4e-3 to 7.2e-4; the test law's shear stress is small and changes
+  // sign by gd = 4). Unconstrained the fit reproduces that law exactly (negative
+  // control: the same fall, chi2 ~ 0). With --flow-curve monotone the stage-2 parameters are
+  // solved under sigma_xz(r_{i+1}) >= (r_{i+1}/r_i)^s sigma_xz(r_i) on the report's rates: the
+  // fitted curve never falls (s = 0) or rises at least as fast as gd^s (s = 0.02); constraints
+  // bind and the misfit grows, which it must, since the data are the falling law's.
+  Parameters p = truth();
+  p.formation_exponent = 0.8;
+  const std::vector<CalibrationRun> runs = exact_runs(p);
+  CalibrationOptions free_curve;
+  free_curve.quasistatic_formation = false;
+  const Calibration plain = calibrate(runs, free_curve);
+  ASSERT_GT(plain.flow.shear_drop, 0.05) << plain.report;
+  std::printf("unconstrained: sigma_xz %.6g (1e-4), %.6g (0.5), %.6g (%g); largest fall %.3g from "
+              "%g to %g\n",
+              plain.flow.shear.front(), flow_curve(plain.parameters, {0.5}).shear[0],
+              plain.flow.shear.back(), plain.flow.rate.back(), plain.flow.shear_drop,
+              plain.flow.shear_drop_from, plain.flow.shear_drop_to);
+  EXPECT_TRUE(plain.flow_binding.empty());
+  for (double slope : {0.0, 0.02}) {
+    CalibrationOptions o = free_curve;
+    o.monotone_flow_curve = true;
+    o.flow_curve_min_slope = slope;
+    const Calibration c = calibrate(runs, o);
+    const FlowCurve& f = c.flow;
+    std::printf("min slope %g: sigma_xz %.6g (1e-4) ... %.6g (%g), %zu constraints bind; spectrum "
+                "chi2 %.4g (unconstrained %.3g, fall %.3g)\n",
+                slope, f.shear.front(), f.shear.back(), f.rate.back(), c.flow_binding.size(),
+                c.residuals[4].chi2, plain.residuals[4].chi2, plain.flow.shear_drop);
+    EXPECT_FALSE(c.flow_binding.empty());
+    EXPECT_GT(c.residuals[4].chi2, plain.residuals[4].chi2 + 1.0);
+    for (std::size_t i = 0; i + 1 < f.rate.size(); ++i)
+      EXPECT_GE(f.shear[i + 1],
+                std::pow(f.rate[i + 1] / f.rate[i], slope) * f.shear[i] * (1.0 - 1e-8))
+          << "slope " << slope << " at " << f.rate[i];
+    EXPECT_NE(c.report.find("flow curve held non-decreasing"), std::string::npos);
+    for (long i = 0; i < c.covariance.rows(); ++i)
+      EXPECT_TRUE(std::isfinite(c.covariance(i, i)) && c.covariance(i, i) >= 0.0) << i;
   }
 }
 
