@@ -102,6 +102,7 @@ struct CouetteCell::Impl {
   // points and where it is (the failure messages report it: a negative one makes the
   // Jacobian indefinite).
   double min_tangent = 0.0, min_tangent_r = 0.0;
+  double max_rate = 0.0; ///< max |L| over this rank's points in the last assembly
   std::uint64_t steps_taken = 0;
   StepReport report;
   std::vector<std::pair<double, std::string>> pvd_records;
@@ -318,6 +319,7 @@ struct CouetteCell::Impl {
       min_tangent = std::numeric_limits<double>::infinity();
     }
     rhs = 0;
+    max_rate = 0.0;
     u_ghost = u;
     u_old_ghost = u_old;
     FEValues<2> fv(fe, quad,
@@ -348,6 +350,7 @@ struct CouetteCell::Impl {
       const double cpu_cell = cpu_seconds();
       for (unsigned q = 0; q < nq; ++q) {
         const Mat3 L = local_velocity_gradient(uq[q], gq[q], fv.quadrature_point(q)[0]);
+        max_rate = std::max(max_rate, L.norm());
         if (with_matrix) {
           const MaterialResponse m =
               material->step(*data[q]->state, L, dt, perturbed, couette_columns);
@@ -774,6 +777,17 @@ struct CouetteCell::Impl {
                           std::to_string(iterations) + " at t = " + std::to_string(t));
       }
       converged = change == 0.0 || change <= p.newton_tolerance * velocity_scale;
+    }
+    if (p.max_strain_increment > 0.0) {
+      // The rate of the last assembly (at the converged velocity up to the last small update).
+      const double rate = Utilities::MPI::max(max_rate, comm);
+      if (rate * dt > p.max_strain_increment) {
+        revert_attempt();
+        throw StepFailure("the strain increment " + std::to_string(rate * dt) +
+                          " at t = " + std::to_string(t) + " (dt " + std::to_string(dt) +
+                          ") is above Solver/Maximum strain increment = " +
+                          std::to_string(p.max_strain_increment));
+      }
     }
     // The law at the converged velocity, committed in place (Material::advance): the points
     // with the reaction, then the wall probes.

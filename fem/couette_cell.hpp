@@ -60,6 +60,12 @@ struct CellParameters {
   /// min_time_step (0: no cutting, the failure is thrown), the sub-step regrowing by 2 after
   /// each converged sub-step; every step still ends on the regular grid (n + 1) time_step.
   double min_time_step = 0.0;
+  /// A converged sub-step whose largest strain increment |L| dt (Frobenius norm of the
+  /// velocity gradient: gamma_dot dt in simple shear) over the quadrature points exceeds this
+  /// is cut like a failed one (0: no limit). The law's Jaumann rotation by W dt in one step
+  /// turns its stress by half of it (docs/theory.md 7), so a large increment at a wall in a
+  /// start-up can land Newton on a spurious solution (fem/README.md, "Robust solve").
+  double max_strain_increment = 0.0;
   /// Backtracking (Armijo) line search on the residual norm of Newton's corrector updates.
   bool line_search = true;
   /// When AMG-preconditioned Krylov fails, the system is solved by MUMPS (LU) if it has at

@@ -180,6 +180,10 @@ void declare_cell_parameters(params::Registry& r) {
             "A step whose Newton iteration or linear solve fails is retried from the committed "
             "state in sub-steps of half the length, down to this length (time; 0: Time step / "
             "1024; at most Time step); the steps still end on multiples of Time step.");
+  r.declare("Maximum strain increment", "0", P::Double(0),
+            "A converged sub-step whose largest strain increment |L| dt (gamma_dot dt in simple "
+            "shear) exceeds this is cut like a failed one (0: no limit): a large increment at a "
+            "wall in a start-up can land Newton on a spurious solution of the law's rotation.");
   r.declare("Line search", "true", P::Bool(),
             "Backtracking (Armijo) line search on the residual norm of the Newton updates.");
   r.declare("Direct solver max dofs", "300000", P::Integer(0),
@@ -291,6 +295,7 @@ CouetteRun resolve_couette(const std::vector<std::string>& args) {
     throw InputError("Solver/Minimum time step", r.get("Solver/Minimum time step"),
                      "0 or a time in (0, Time step = " + r.get("Time/Time step") + "]");
   p.line_search = r.get_bool("Solver/Line search");
+  p.max_strain_increment = r.get_double("Solver/Maximum strain increment");
   p.direct_solver_max_dofs =
       static_cast<std::uint64_t>(r.get_integer("Solver/Direct solver max dofs"));
 

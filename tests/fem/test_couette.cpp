@@ -456,6 +456,51 @@ TEST(Couette, StartAndStopConvergeOnAFineWallMesh) {
   EXPECT_NEAR(history[2].torque_reaction / linear_law, 1.0, 0.02);
 }
 
+TEST(Couette, MaximumStrainIncrementCutsTheStartUpStep) {
+  // CellParameters::max_strain_increment (Solver/Maximum strain increment) on the fine wall
+  // mesh above: its converged first step has |L| dt = 0.053 at the wall. With a limit of 0.01
+  // that step is cut (failed attempts, sub-steps) until every committed sub-step is below it,
+  // and its torque at t = 0.2 is closer to a run with 64 times smaller steps (the
+  // time-converged reference) than the uncut step's. A limit no step reaches changes nothing
+  // (bitwise).
+  auto cell_params = [](double dt, double limit) {
+    CellParameters p = annulus("steady(rate=0.1, duration=0.2)", dt);
+    p.radial_cells = 32;
+    p.radial_grading = 8.0;
+    p.inner_wall_refinements = 2;
+    p.max_strain_increment = limit;
+    p.min_time_step = dt / 1024; // the command line's default: cut, do not throw
+    return p;
+  };
+  auto final_report = [](const CellParameters& p) {
+    CouetteCell cell(MPI_COMM_WORLD, p, maxwell());
+    StepReport first, last;
+    bool is_first = true;
+    while (!cell.finished()) {
+      last = cell.step();
+      if (is_first)
+        first = last;
+      is_first = false;
+    }
+    return std::pair{first, last};
+  };
+  const auto [cut_first, cut] = final_report(cell_params(0.2, 0.01));
+  const auto [plain_first, plain] = final_report(cell_params(0.2, 0.0));
+  const auto [same_first, same] = final_report(cell_params(0.2, 1e9));
+  const auto [fine_first, fine] = final_report(cell_params(0.2 / 64, 0.0));
+  if (root())
+    std::cout << "start-up torque at t = 0.2: cut " << cut.torque_reaction << " ("
+              << cut_first.substeps << " sub-steps, " << cut_first.failed_attempts
+              << " cut attempts, smallest " << cut_first.min_substep << "), uncut "
+              << plain.torque_reaction << ", dt / 64 " << fine.torque_reaction << "\n";
+  EXPECT_GT(cut_first.failed_attempts, 0u);
+  EXPECT_GT(cut_first.substeps, 1u);
+  EXPECT_EQ(plain_first.substeps, 1u);
+  EXPECT_EQ(same.torque_reaction, plain.torque_reaction);
+  EXPECT_LT(std::abs(cut.torque_reaction - fine.torque_reaction),
+            std::abs(plain.torque_reaction - fine.torque_reaction));
+}
+
 TEST(Couette, RobustSolveUpToTheOnsetOfLocalization) {
   // The long-age closure tau = c_s / gamma_eq (Eq. 23) makes the steady stress rate
   // independent, G c_s / (1 + c_s^2): the quasi-static cell loads elastically, the wall

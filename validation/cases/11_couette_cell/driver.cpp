@@ -48,6 +48,9 @@ std::string cell_prm(int subdivisions, const std::string& segments, double dt,
     << "  set Radial grading = 3\n  set Radial subdivisions = " << subdivisions
     << "\n  set Inner wall refinements = 2\n  set Degree = 2\nend\n"
     << "subsection Boundary\n  set Bottom = free-slip\nend\n"
+    // The start-up's wall layer: at most 0.05 of strain per sub-step (fem/README.md, "Robust
+    // solve"; the paper tier's finest mesh needs it).
+    << "subsection Solver\n  set Maximum strain increment = 0.05\nend\n"
     << "subsection Schedule\n  set Segments = " << segments << "\nend\n"
     << "subsection Time\n  set Time step = " << dt << "\n  set Density = " << density << "\nend\n"
     << "subsection Output\n  set Profile times = " << profile_times
