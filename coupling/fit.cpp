@@ -582,6 +582,18 @@ std::vector<Mat3> onset_rays() {
   return rays;
 }
 
+/// A with its nonzero columns scaled to unit norm; scale: the columns' norms (0 for a zero one).
+Eigen::MatrixXd unit_columns(const Eigen::MatrixXd& A, Eigen::VectorXd& scale) {
+  scale.resize(A.cols());
+  Eigen::MatrixXd As = A;
+  for (long j = 0; j < A.cols(); ++j) {
+    scale(j) = A.col(j).norm();
+    if (scale(j) > 0.0)
+      As.col(j) /= scale(j);
+  }
+  return As;
+}
+
 /// The null space of the rows `rows` of G restricted to the columns cols (an orthonormal basis,
 /// cols.size() x (cols.size() - rank); the identity without rows).
 Eigen::MatrixXd null_space_on(const Eigen::MatrixXd& G, const std::vector<int>& rows,
@@ -697,13 +709,8 @@ Eigen::VectorXd nnls(const Eigen::MatrixXd& A, const Eigen::VectorXd& b) {
   // component; solve the unconstrained problem on P; if a passive variable would go negative,
   // step back to the boundary and drop it. Columns are scaled to unit norm for the solves.
   const long n = A.cols();
-  Eigen::VectorXd scale(n);
-  Eigen::MatrixXd As = A;
-  for (long j = 0; j < n; ++j) {
-    scale(j) = A.col(j).norm();
-    if (scale(j) > 0.0)
-      As.col(j) /= scale(j);
-  }
+  Eigen::VectorXd scale;
+  const Eigen::MatrixXd As = unit_columns(A, scale);
   Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
   std::vector<bool> passive(std::size_t(n), false);
   const double tol = 1e-12 * std::max(1.0, b.norm());
@@ -767,13 +774,8 @@ ConstrainedSolution nnls_constrained(const Eigen::MatrixXd& A, const Eigen::Vect
   // Scaled variables y_j = |A_j| x_j (zero columns stay at 0); ||A x - b||^2 = ||R y - c||^2 +
   // const with A D^-1 = Q R (R need not be invertible: nothing is solved with it alone).
   const long n = A.cols(), g = G.rows(), rows = A.rows();
-  Eigen::VectorXd scale(n);
-  Eigen::MatrixXd As = A;
-  for (long j = 0; j < n; ++j) {
-    scale(j) = A.col(j).norm();
-    if (scale(j) > 0.0)
-      As.col(j) /= scale(j);
-  }
+  Eigen::VectorXd scale;
+  const Eigen::MatrixXd As = unit_columns(A, scale);
   Eigen::MatrixXd R = As, C = Eigen::MatrixXd::Zero(n + g, n);
   Eigen::VectorXd c = b;
   if (rows > n) {
