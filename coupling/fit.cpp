@@ -1812,8 +1812,7 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
   // inequality, sigma(r_{i+1}) - (r_{i+1}/r_i)^s sigma(r_i) >= 0.
   const double fastest_run = *std::max_element(c.shear_rates.begin(), c.shear_rates.end());
   const std::vector<double> flow_rates =
-      log_rates(std::max(o.flow_curve_from, o.shear_rate_min),
-                std::max(o.flow_curve_factor * fastest_run, 2.0 * o.flow_curve_from),
+      log_rates(std::max(o.flow_curve_from, o.shear_rate_min), o.flow_curve_factor * fastest_run,
                 o.flow_curve_per_decade);
   const long nflow = o.monotone_flow_curve ? long(flow_rates.size()) : 0;
   std::vector<SteadyCache> flow_caches; // per flow-curve rate
@@ -1853,11 +1852,7 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
           if (o.fit_viscosity)
             F(f, visc_col) += fac * B.viscous(mr);
         }
-        Eigen::MatrixXd row = Eigen::MatrixXd::Zero(1, long(nlin));
-        stiffness_into(row, 0, flow_rates[std::size_t(f)], scale);
-        F.block(f, 0, 1, long(K)) = row.block(0, 0, 1, long(K));
-        if (nfast > 0)
-          F.block(f, fast_col, 1, long(K)) = row.block(0, fast_col, 1, long(K));
+        stiffness_into(F, f, flow_rates[std::size_t(f)], scale);
       }
       Gf->resize(std::max(0L, nflow - 1), long(nlin));
       for (long f = 0; f + 1 < nflow; ++f)
@@ -2390,8 +2385,7 @@ Calibration calibrate(const std::vector<CalibrationRun>& runs, const Calibration
 
   // The fitted law's steady flow curve (a check, docs/theory.md 10.7): a law whose stress falls
   // with the rate is rate-weakening where the Couette cell shears slowly.
-  c.flow = flow_curve(p, log_rates(std::max(o.flow_curve_from, o.shear_rate_min),
-                                   o.flow_curve_factor * max_rate, o.flow_curve_per_decade));
+  c.flow = flow_curve(p, flow_rates); // the rates the constraints were held at
   // A fall below 1e-6 of the stress is the closed form's round-off at the lowest rates.
   if (c.flow.shear_drop > 1e-6)
     c.notes.push_back("the steady sigma_xz falls with the rate by " +
